@@ -1,0 +1,2 @@
+//! The PC side of the PPDS.
+#![warn(missing_docs)]
