@@ -1,0 +1,225 @@
+//! RCPF and RSQRF seeds, and reciprocal, division and square root by Newton–Raphson, the
+//! way the TI/GCC C40 runtime computed them (facts §5.4: GCC's `___divqf3` takes an RCPF
+//! seed, two Newton–Raphson steps, "16 bits accuracy" then "32 bits accuracy", a multiply
+//! by the dividend and RND; its inline square root does RSQRF, two steps, a multiply and
+//! RND).
+//!
+//! # The seed model (UNCONFIRMED; facts §5.4 suggests it)
+//! The C40's RCPF and RSQRF are single-cycle and about 8 bits accurate; their exact bit
+//! algorithm is not public. The model here is the exact `1/x` (or `1/√x`) **truncated
+//! to 8 fraction bits**: the two's-complement mantissa is floored to a multiple of 2^−8
+//! and its low 23 mantissa bits are zero. So the seed `s` satisfies
+//! `1 − 2^−8 < s·x ≤ 1` for `x > 0` and `1 ≤ s·x < 1 + 2^−8` for `x < 0` (RCPF), and
+//! `1 − 2^−8 < s·√x ≤ 1` (RSQRF). Special cases, also choices:
+//!
+//! | operand | RCPF | RSQRF |
+//! |---|---|---|
+//! | zero | [`F40::MAX`], V, LV | [`F40::MAX`], V, LV |
+//! | negative | `1/x` as above | zero (Z): so the square-root sequence gives 0 for a negative operand with no compare |
+//! | `|x| > 2^127` (1/x below 2^−127) | zero, UF, LUF | — (never out of range) |
+//!
+//! # Cycle counts
+//! Every instruction below is single-cycle (facts §6); `2.0`, `1.5` and `0.5` are short
+//! immediates (no constant-pool load). The counts are
+//! [`crate::cost::op::recip_cycles`], [`div_cycles`](crate::cost::op::div_cycles) and
+//! [`sqrt_cycles`](crate::cost::op::sqrt_cycles); a test checks that the sequences
+//! executed here have those lengths.
+
+use super::extended::{make, parts, OVERFLOW};
+use super::{Flags, F40};
+
+/// 2.0, 1.5 and 0.5 (short immediates 0x1000, 0x0400, 0xF000).
+const TWO: F40 = F40::from_parts(1, 0);
+const THREE_HALVES: F40 = F40::from_parts(0, 0x4000_0000);
+const HALF: F40 = F40::from_parts(-1, 0);
+
+#[inline(always)]
+fn rcpf_core(x: F40) -> (F40, u32) {
+    if x.is_zero() {
+        return (F40::MAX, OVERFLOW);
+    }
+    let (m, e) = parts(x);
+    // x = m·2^(e−31). 1/x = (2^40/m)/2^8 · 2^(−e−1): the quotient, floored to an integer,
+    // is the mantissa with 8 fraction bits (the 31-bit working mantissa is it << 23).
+    let y = if m > 0 {
+        ((1u64 << 40) / m as u64) as i64 // ∈ (2^8, 2^9]
+    } else {
+        let a = m.unsigned_abs(); // ∈ (2^31, 2^32]
+                                  // Floor of a negative quotient: −ceil(2^40 / |m|) ∈ [−2^9, −2^8].
+        -((((1u64 << 40) + a - 1) / a) as i64)
+    };
+    make(y << 23, -e - 1)
+}
+
+#[inline(always)]
+fn rsqrf_core(x: F40) -> (F40, u32) {
+    if x.is_zero() {
+        return (F40::MAX, OVERFLOW);
+    }
+    if x.is_negative() {
+        return (F40::ZERO, 0);
+    }
+    let (m, e) = parts(x);
+    // Make the exponent even: x = m'·2^(e'−31), m' ∈ [2^31, 2^33).
+    let (m, e) = if e & 1 != 0 { (m << 1, e - 1) } else { (m, e) };
+    // x = n·2^(e'−32) with n = 2m' ∈ [2^32, 2^34), so 1/√x = (2^25/√n)·2^(−25 − (e'−32)/2).
+    // y = floor(2^25/√n) = floor(√(floor(2^50/n))) ∈ [2^8, 2^9] is the mantissa with 8
+    // fraction bits at exponent −1 − e'/2.
+    let n = (m as u64) << 1;
+    let y = ((1u64 << 50) / n).isqrt() as i64;
+    make(y << 23, -1 - e / 2)
+}
+
+impl F40 {
+    /// RCPF: the reciprocal seed, about 8 bits (see the module notes for the model and
+    /// its special cases). One cycle.
+    #[inline]
+    pub fn rcpf(self) -> F40 {
+        rcpf_core(self).0
+    }
+    /// RCPF with flags: N, Z; V, LV for a zero operand; UF, LUF when `1/x` is below the
+    /// range.
+    #[inline]
+    pub fn rcpf_flags(self) -> (F40, Flags) {
+        let (r, f) = rcpf_core(self);
+        (r, Flags::of(r, f))
+    }
+    /// RSQRF: the reciprocal-square-root seed, about 8 bits. One cycle.
+    #[inline]
+    pub fn rsqrf(self) -> F40 {
+        rsqrf_core(self).0
+    }
+    /// RSQRF with flags: Z for a negative operand; V, LV for zero.
+    #[inline]
+    pub fn rsqrf_flags(self) -> (F40, Flags) {
+        let (r, f) = rsqrf_core(self);
+        (r, Flags::of(r, f))
+    }
+
+    /// `1/b` by Newton–Raphson from an RCPF seed, `steps` steps, then RND.
+    ///
+    /// ```text
+    ///         RCPF   R0, R1        ; x0 ≈ 1/b                           1
+    /// step:   MPYF3  R0, R1, R2    ; b·x                                 1
+    ///         SUBRF  2.0, R2       ; 2 − b·x                             1
+    ///         MPYF   R2, R1        ; x·(2 − b·x)                         1
+    ///         RND    R1            ; to single precision                 1
+    /// ```
+    /// `1 + 3·steps + 1` cycles, inline ([`crate::cost::op::recip_cycles`]). Each step
+    /// squares the relative error (8 → 16 → ~31 bits, then MPYF's truncation limits it);
+    /// the measured errors are in `docs/number-formats.md`. Zero gives the single
+    /// maximum (RND of the saturated seed).
+    #[inline]
+    pub fn recip_nr(self, steps: u32) -> F40 {
+        newton_recip(self, steps).rnd()
+    }
+
+    /// `a / b` as the C40 runtime's division routine: RCPF seed of `b`, `steps`
+    /// Newton–Raphson steps, a multiply by `a`, RND.
+    ///
+    /// ```text
+    ///         CALL   DIVF          ; a in R0, b in R1 (the call and return are 4 + 4)
+    ///         RCPF   R1, R2        ; x0 ≈ 1/b                           1
+    /// step:   MPYF3  R1, R2, R3    ; b·x                                 1
+    ///         SUBRF  2.0, R3       ; 2 − b·x                             1
+    ///         MPYF   R3, R2        ; x·(2 − b·x)                         1
+    ///         MPYF   R2, R0        ; a·(1/b)                             1
+    ///         RND    R0            ;                                     1
+    ///         RETS
+    /// ```
+    /// `1 + 3·steps + 1 + 1 + 8` cycles ([`crate::cost::op::div_cycles`]; 17 for the
+    /// runtime's two steps). Division by zero gives `a × MAX` (saturating: ±MAX for
+    /// `|a| ≥ 1`, 0 for `a = 0`), never a panic.
+    #[inline]
+    pub fn div_nr(self, b: F40, steps: u32) -> F40 {
+        self.mpyf(newton_recip(b, steps)).rnd()
+    }
+
+    /// `√v` as the C40 runtime computed it: the RSQRF seed `y ≈ 1/√v`, `steps`
+    /// Newton–Raphson steps `y ← y·(1.5 − (v/2)·y²)`, then `v·y` and RND.
+    ///
+    /// ```text
+    ///         CALL   SQRTF         ; v in R0 (the call and return are 4 + 4)
+    ///         RSQRF  R0, R1        ; y0 ≈ 1/√v                          1
+    ///         MPYF3  0.5, R0, R2   ; h = v/2                             1
+    /// step:   MPYF3  R1, R1, R3    ; y²                                  1
+    ///         MPYF   R2, R3        ; h·y²                                1
+    ///         SUBRF  1.5, R3       ; 1.5 − h·y²                          1
+    ///         MPYF   R3, R1        ; y·(1.5 − h·y²)                      1
+    ///         MPYF   R1, R0        ; √v = v·y                            1
+    ///         RND    R0            ;                                     1
+    ///         RETS
+    /// ```
+    /// `1 + 1 + 4·steps + 1 + 1 + 8` cycles ([`crate::cost::op::sqrt_cycles`]; 20 for two
+    /// steps). Zero gives zero (the saturated seed times 0) and a negative operand gives
+    /// zero (RSQRF's zero seed), without a compare.
+    #[inline]
+    pub fn sqrt_nr(self, steps: u32) -> F40 {
+        let mut y = self.rsqrf();
+        let h = self.mpyf(HALF);
+        for _ in 0..steps {
+            let t = h.mpyf(y.mpyf(y));
+            y = y.mpyf(THREE_HALVES.subf(t));
+        }
+        self.mpyf(y).rnd()
+    }
+}
+
+/// The reciprocal iteration without the final RND (shared by `recip_nr` and `div_nr`).
+#[inline(always)]
+fn newton_recip(b: F40, steps: u32) -> F40 {
+    let mut x = b.rcpf();
+    for _ in 0..steps {
+        x = x.mpyf(TWO.subf(b.mpyf(x)));
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_of_simple_values() {
+        assert_eq!(F40::ONE.rcpf(), F40::ONE);
+        assert_eq!(F40::from_f64(2.0).rcpf().to_f64(), 0.5);
+        assert_eq!(F40::MINUS_ONE.rcpf(), F40::MINUS_ONE);
+        assert_eq!(F40::from_f64(-2.0).rcpf().to_f64(), -0.5);
+        assert_eq!(F40::from_f64(3.0).rcpf().to_f64(), 341.0 / 1024.0); // 1/3 = 1.333…·2^−2
+        assert_eq!(F40::from_f64(-3.0).rcpf().to_f64(), -342.0 / 1024.0); // floored: away from 0
+        assert_eq!(F40::ONE.rsqrf(), F40::ONE);
+        assert_eq!(F40::from_f64(4.0).rsqrf().to_f64(), 0.5);
+        assert_eq!(F40::from_f64(2.0).rsqrf().to_f64(), 362.0 / 512.0);
+        assert_eq!(F40::from_f64(-4.0).rsqrf(), F40::ZERO);
+        let (r, f) = F40::ZERO.rcpf_flags();
+        assert_eq!(r, F40::MAX);
+        assert!(f.v());
+        let (r, f) = F40::MAX.rcpf_flags();
+        assert_eq!(r, F40::ZERO);
+        assert!(f.uf());
+        assert_eq!(
+            F40::from_f64(2f64.powi(127)).rcpf().to_f64(),
+            2f64.powi(-127)
+        );
+        assert_eq!(F40::MIN_POSITIVE.rcpf().to_f64(), 2f64.powi(127));
+    }
+
+    #[test]
+    fn runtime_routines_on_simple_values() {
+        let f = F40::from_f64;
+        assert_eq!(f(1.0).div_nr(f(4.0), 2).to_f64(), 0.25);
+        assert_eq!(f(6.0).div_nr(f(-3.0), 2).to_f64(), -2.0);
+        assert_eq!(f(9.0).sqrt_nr(2).to_f64(), 3.0);
+        assert_eq!(
+            f(2.0).sqrt_nr(2),
+            F40::from_f64_single(core::f64::consts::SQRT_2)
+        );
+        assert_eq!(f(0.0).sqrt_nr(2), F40::ZERO);
+        assert_eq!(f(-9.0).sqrt_nr(2), F40::ZERO);
+        assert_eq!(
+            f(3.0).div_nr(F40::ZERO, 2).to_f64(),
+            F40::from_single(0x7F7F_FFFF).to_f64()
+        );
+        assert_eq!(F40::ZERO.div_nr(F40::ZERO, 2), F40::ZERO);
+    }
+}
