@@ -1,2 +1,6 @@
 //! The PC side of the PPDS.
 #![warn(missing_docs)]
+
+pub mod image;
+pub mod nff;
+pub mod scene;
