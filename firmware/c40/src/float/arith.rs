@@ -31,19 +31,16 @@ fn add_core(a: F40, b: F40) -> (F40, u32) {
     }
     let (ma, ea) = parts(a);
     let (mb, eb) = parts(b);
-    if ea >= eb {
-        let d = ea - eb;
-        if d >= 32 {
-            return (a, 0);
-        }
-        make(ma + (mb >> d), ea)
-    } else {
-        let d = eb - ea;
-        if d >= 32 {
-            return (b, 0);
-        }
-        make((ma >> d) + mb, eb)
+    // Order the operands by exponent with selects rather than a branch: the larger
+    // exponent is as likely to be either operand's, so a branch would mispredict.
+    let swap = eb > ea;
+    let (hi, lo) = if swap { (mb, ma) } else { (ma, mb) };
+    let (ehi, elo) = if swap { (eb, ea) } else { (ea, eb) };
+    let d = ehi - elo;
+    if d >= 32 {
+        return (if swap { b } else { a }, 0);
     }
+    make(hi + (lo >> d), ehi)
 }
 
 /// SUBF `a − b`. Like ADDF (facts §5.3): `b` zero returns `a` unchanged; `a` zero, or
@@ -86,10 +83,16 @@ fn mul_core(a: F40, b: F40) -> (F40, u32) {
     }
     let (ma, ea) = parts(a);
     let (mb, eb) = parts(b);
-    // |ma|, |mb| ∈ [2^31, 2^32]: the product has 62 fraction bits and |p| ≥ 2^62, so the
-    // shifted product is non-zero and normalisation needs at most two right shifts.
+    // |ma|, |mb| ∈ [2^31, 2^32]: the product has 62 fraction bits and |product| > 2^62
+    // (or is 2^64 for −2 × −2), so p ∈ [2^31, 2^33] or [−2^33, −2^31) and only a right
+    // shift of 0, 1 or 2 normalises it (facts §5.3 MPYF step 4). That shift is exactly
+    // |p >> 32| with the sign folded away: t = p >> 32 ∈ {−2, −1, 0, 1, 2} and
+    // t ^ (t >> 63) ∈ {1, 0, 0, 1, 2}. Truncating again on that shift composes with the
+    // first truncation: the result is the exact product floored to the result's grid.
     let p = ((ma as i128 * mb as i128) >> 31) as i64;
-    make(p, ea + eb)
+    let t = p >> 32;
+    let k = (t ^ (t >> 63)) as u32;
+    pack(p >> k, ea + eb + k as i32)
 }
 
 /// NEGF: the exact negation, re-normalised (facts §5.3): zero gives [`F40::ZERO`]; a

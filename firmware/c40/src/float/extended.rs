@@ -183,11 +183,8 @@ pub(crate) const UNDERFLOW: u32 = crate::regs::St::UF | crate::regs::St::LUF;
 /// underflow. Returns the value and the range flags (0, [`OVERFLOW`] or [`UNDERFLOW`]).
 #[inline(always)]
 pub(crate) fn pack(m: i64, e: i32) -> (F40, u32) {
-    if e > 127 {
-        (if m < 0 { F40::MIN } else { F40::MAX }, OVERFLOW)
-    } else if e <= -128 {
-        (F40::ZERO, UNDERFLOW)
-    } else {
+    // One compare for the common case: e ∈ [−127, 127] ⇔ (e + 127) as u32 ≤ 254.
+    if ((e + 127) as u32) <= 254 {
         (
             F40 {
                 man: (m as u32) ^ 0x8000_0000,
@@ -195,6 +192,10 @@ pub(crate) fn pack(m: i64, e: i32) -> (F40, u32) {
             },
             0,
         )
+    } else if e > 127 {
+        (if m < 0 { F40::MIN } else { F40::MAX }, OVERFLOW)
+    } else {
+        (F40::ZERO, UNDERFLOW)
     }
 }
 
