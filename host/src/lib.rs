@@ -3,5 +3,6 @@
 
 pub mod image;
 pub mod nff;
+pub mod reference;
 pub mod scene;
 pub mod spd;

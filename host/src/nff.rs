@@ -7,6 +7,10 @@
 //! that names `file:line`, the entity and what was wrong. It never panics, whatever the
 //! bytes. `docs/nff.md` lists what it accepts and where it departs from MTV's grammar.
 
+// `!(x > 0.0)` is deliberate: it is also true for NaN, which must be rejected.
+// Errors carry their context by value; parsing is not a hot path.
+#![allow(clippy::result_large_err, clippy::neg_cmp_op_on_partial_ord)]
+
 use std::fmt;
 use std::path::Path;
 
