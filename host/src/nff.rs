@@ -232,7 +232,7 @@ pub fn write(scene: &Scene) -> String {
     write_with(scene, false)
 }
 
-/// [`write`], with the `b` line first when `background_first` (the order SPD v3 uses).
+/// [`write()`], with the `b` line first when `background_first` (the order SPD v3 uses).
 pub fn write_with(scene: &Scene, background_first: bool) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();

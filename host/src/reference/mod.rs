@@ -7,7 +7,7 @@
 //! `ks`, refraction by `kt`, depth limit 5, minimum weight 0.01, brightness
 //! `1/√(lights)`), and its pixel conversion to 8-bit grey or RGB.
 //!
-//! A bounding-volume hierarchy ([`bvh`]) makes large scenes (SPD balls at size factor 4,
+//! A bounding-volume hierarchy (module `bvh`) makes large scenes (SPD balls at size factor 4,
 //! 7382 primitives) quick; it never changes an answer. Rendering with several threads
 //! gives the same bytes as with one: every pixel is computed from its `(x, y)` alone.
 
