@@ -111,7 +111,7 @@ impl F40 {
     /// maximum (RND of the saturated seed).
     #[inline]
     pub fn recip_nr(self, steps: u32) -> F40 {
-        newton_recip(self, steps).rnd()
+        recip_seq(&mut Fast, self, steps)
     }
 
     /// `a / b` as the C40 runtime's division routine: RCPF seed of `b`, `steps`
@@ -132,7 +132,7 @@ impl F40 {
     /// `|a| ≥ 1`, 0 for `a = 0`), never a panic.
     #[inline]
     pub fn div_nr(self, b: F40, steps: u32) -> F40 {
-        self.mpyf(newton_recip(b, steps)).rnd()
+        div_seq(&mut Fast, self, b, steps)
     }
 
     /// `√v` as the C40 runtime computed it: the RSQRF seed `y ≈ 1/√v`, `steps`
@@ -155,24 +155,84 @@ impl F40 {
     /// zero (RSQRF's zero seed), without a compare.
     #[inline]
     pub fn sqrt_nr(self, steps: u32) -> F40 {
-        let mut y = self.rsqrf();
-        let h = self.mpyf(HALF);
-        for _ in 0..steps {
-            let t = h.mpyf(y.mpyf(y));
-            y = y.mpyf(THREE_HALVES.subf(t));
-        }
-        self.mpyf(y).rnd()
+        sqrt_seq(&mut Fast, self, steps)
     }
 }
 
-/// The reciprocal iteration without the final RND (shared by `recip_nr` and `div_nr`).
+/// The instructions the runtime sequences are made of. [`Fast`] executes them; the
+/// tests count them, so the documented cycle counts are checked against the code.
+trait Exec {
+    fn rcpf(&mut self, x: F40) -> F40;
+    fn rsqrf(&mut self, x: F40) -> F40;
+    fn mpyf(&mut self, a: F40, b: F40) -> F40;
+    /// SUBRF `a − b`.
+    fn subf(&mut self, a: F40, b: F40) -> F40;
+    fn rnd(&mut self, x: F40) -> F40;
+}
+
+/// Plain execution (the sequences compile to straight calls of the fast paths).
+struct Fast;
+
+impl Exec for Fast {
+    #[inline(always)]
+    fn rcpf(&mut self, x: F40) -> F40 {
+        x.rcpf()
+    }
+    #[inline(always)]
+    fn rsqrf(&mut self, x: F40) -> F40 {
+        x.rsqrf()
+    }
+    #[inline(always)]
+    fn mpyf(&mut self, a: F40, b: F40) -> F40 {
+        a.mpyf(b)
+    }
+    #[inline(always)]
+    fn subf(&mut self, a: F40, b: F40) -> F40 {
+        a.subf(b)
+    }
+    #[inline(always)]
+    fn rnd(&mut self, x: F40) -> F40 {
+        x.rnd()
+    }
+}
+
+/// RCPF and the Newton–Raphson steps `x ← x·(2 − b·x)`.
 #[inline(always)]
-fn newton_recip(b: F40, steps: u32) -> F40 {
-    let mut x = b.rcpf();
+fn newton_recip<E: Exec>(ex: &mut E, b: F40, steps: u32) -> F40 {
+    let mut x = ex.rcpf(b);
     for _ in 0..steps {
-        x = x.mpyf(TWO.subf(b.mpyf(x)));
+        let t = ex.mpyf(b, x);
+        let t = ex.subf(TWO, t);
+        x = ex.mpyf(x, t);
     }
     x
+}
+
+#[inline(always)]
+fn recip_seq<E: Exec>(ex: &mut E, b: F40, steps: u32) -> F40 {
+    let x = newton_recip(ex, b, steps);
+    ex.rnd(x)
+}
+
+#[inline(always)]
+fn div_seq<E: Exec>(ex: &mut E, a: F40, b: F40, steps: u32) -> F40 {
+    let x = newton_recip(ex, b, steps);
+    let q = ex.mpyf(a, x);
+    ex.rnd(q)
+}
+
+#[inline(always)]
+fn sqrt_seq<E: Exec>(ex: &mut E, v: F40, steps: u32) -> F40 {
+    let mut y = ex.rsqrf(v);
+    let h = ex.mpyf(HALF, v);
+    for _ in 0..steps {
+        let t = ex.mpyf(y, y);
+        let t = ex.mpyf(h, t);
+        let t = ex.subf(THREE_HALVES, t);
+        y = ex.mpyf(y, t);
+    }
+    let r = ex.mpyf(v, y);
+    ex.rnd(r)
 }
 
 #[cfg(test)]
@@ -221,5 +281,58 @@ mod tests {
             F40::from_single(0x7F7F_FFFF).to_f64()
         );
         assert_eq!(F40::ZERO.div_nr(F40::ZERO, 2), F40::ZERO);
+    }
+
+    /// Executes like [`Fast`] and counts the instructions.
+    struct Count(u32);
+    impl Exec for Count {
+        fn rcpf(&mut self, x: F40) -> F40 {
+            self.0 += 1;
+            x.rcpf()
+        }
+        fn rsqrf(&mut self, x: F40) -> F40 {
+            self.0 += 1;
+            x.rsqrf()
+        }
+        fn mpyf(&mut self, a: F40, b: F40) -> F40 {
+            self.0 += 1;
+            a.mpyf(b)
+        }
+        fn subf(&mut self, a: F40, b: F40) -> F40 {
+            self.0 += 1;
+            a.subf(b)
+        }
+        fn rnd(&mut self, x: F40) -> F40 {
+            self.0 += 1;
+            x.rnd()
+        }
+    }
+
+    #[test]
+    fn sequences_take_the_cycles_of_the_cost_table() {
+        use crate::cost::op;
+        let (a, b) = (F40::from_f64(3.0), F40::from_f64(7.0));
+        for steps in 0..5 {
+            let mut c = Count(0);
+            assert_eq!(recip_seq(&mut c, b, steps), b.recip_nr(steps));
+            assert_eq!(c.0, op::recip_cycles(steps), "recip, {steps} steps");
+            let mut c = Count(0);
+            assert_eq!(div_seq(&mut c, a, b, steps), a.div_nr(b, steps));
+            assert_eq!(
+                c.0 + op::CALL_RETURN,
+                op::div_cycles(steps),
+                "div, {steps} steps"
+            );
+            let mut c = Count(0);
+            assert_eq!(sqrt_seq(&mut c, b, steps), b.sqrt_nr(steps));
+            assert_eq!(
+                c.0 + op::CALL_RETURN,
+                op::sqrt_cycles(steps),
+                "sqrt, {steps} steps"
+            );
+        }
+        assert_eq!(op::DIV, op::div_cycles(op::RUNTIME_NR_STEPS));
+        assert_eq!(op::SQRT, op::sqrt_cycles(op::RUNTIME_NR_STEPS));
+        assert_eq!(op::RECIP, op::recip_cycles(op::RUNTIME_NR_STEPS));
     }
 }
