@@ -8,6 +8,7 @@
 //! |---|---|
 //! | [`float`] | the three C40 floating-point formats, bit-exact arithmetic with the C40's flags, RCPF/RSQRF seeds and Newton–Raphson division and square root |
 //! | [`scalar`] | the [`Scalar`](scalar::Scalar) trait firmware math is written against (C40, `f32`, `f64`) and the cycle [`Meter`](scalar::Meter) |
+//! | [`rts`] | the compiler runtime-support math the ray tracer needs (`sin`, `cos`, `tan`, `exp`, `ln`, `pow`, `floor`), generic over [`Scalar`] |
 //! | [`regs`] | the CPU register file and the typed control registers ST, IIE, IIF, DIE; interrupt sources and vectors |
 //! | [`memmap`] | the C40 and PPDS memory map, wait states, decode errors |
 //! | [`periph`] | register addresses and bit fields of the timers, comm ports and DMA channels |
@@ -29,6 +30,7 @@ pub mod machine;
 pub mod memmap;
 pub mod periph;
 pub mod regs;
+pub mod rts;
 pub mod scalar;
 
 pub use float::F40;
