@@ -50,17 +50,21 @@ pub mod op {
 
     /// Cycles of a reciprocal with `steps` Newton–Raphson steps:
     /// `RCPF` (1), then per step `MPYF` b·x, `SUBRF` 2.0, `MPYF` x (3), then `RND` (1).
+    /// The sequence is written out on [`F40::recip_nr`](crate::F40::recip_nr); a test in
+    /// `float::nr` counts the instructions it executes against this function.
     pub const fn recip_cycles(steps: u32) -> u32 {
         1 + 3 * steps + 1
     }
     /// Cycles of a division `a / b` with `steps` steps: the reciprocal sequence without
     /// its RND, one `MPYF` by `a`, `RND`, inside a CALL/RETS to the runtime routine.
+    /// Written out on [`F40::div_nr`](crate::F40::div_nr) and checked by the same test.
     pub const fn div_cycles(steps: u32) -> u32 {
         1 + 3 * steps + 1 + 1 + CALL_RETURN
     }
     /// Cycles of a square root with `steps` steps: `RSQRF` (1), `MPYF` 0.5·v (1), per
     /// step `MPYF` x·x, `MPYF` ·(0.5v), `SUBRF` 1.5, `MPYF` x (4), then `MPYF` v·x (1) and
-    /// `RND` (1), inside a CALL/RETS.
+    /// `RND` (1), inside a CALL/RETS. Written out on
+    /// [`F40::sqrt_nr`](crate::F40::sqrt_nr) and checked by the same test.
     pub const fn sqrt_cycles(steps: u32) -> u32 {
         1 + 1 + 4 * steps + 1 + 1 + CALL_RETURN
     }

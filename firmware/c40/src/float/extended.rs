@@ -118,7 +118,7 @@ impl F40 {
     /// has 33 significant bits at most and `2^−159 ≤ |x| < 2^129` lies in the normal
     /// `f64` range.
     #[inline]
-    pub fn to_f64(self) -> f64 {
+    pub const fn to_f64(self) -> f64 {
         if self.is_zero() {
             return 0.0;
         }
@@ -131,7 +131,7 @@ impl F40 {
     /// FRIEEE does, facts §5.4); `±0` gives [`F40::ZERO`]. Below the least magnitude the
     /// result is the nearer of zero and the least value of that sign (ties to zero).
     #[inline]
-    pub fn from_f64(x: f64) -> F40 {
+    pub const fn from_f64(x: f64) -> F40 {
         from_f64_rounded(x, 31)
     }
 
@@ -140,14 +140,14 @@ impl F40 {
     /// low 8 mantissa bits zero. This is what the TI C compiler puts in the constant
     /// pool for a `float` or `double` literal (TI C for the C4x makes both 32-bit).
     #[inline]
-    pub fn from_f64_single(x: f64) -> F40 {
+    pub const fn from_f64_single(x: f64) -> F40 {
         from_f64_rounded(x, 23)
     }
 }
 
 /// `2^k` for `k ∈ [−1022, 1023]`, exactly.
 #[inline(always)]
-pub(crate) fn pow2(k: i32) -> f64 {
+pub(crate) const fn pow2(k: i32) -> f64 {
     f64::from_bits(((1023 + k) as u64) << 52)
 }
 
@@ -163,7 +163,7 @@ pub(crate) const fn expand(man: u32) -> i64 {
 /// `[2^31, 2^32)` or `[−2^32, −2^31)`, shifting left (exact) or right (arithmetic shift:
 /// truncation toward −∞, facts §5.2) and adjusting the exponent. `s` must not be zero.
 #[inline(always)]
-pub(crate) fn normalize(s: i64, e: i32) -> (i64, i32) {
+pub(crate) const fn normalize(s: i64, e: i32) -> (i64, i32) {
     // Count the leading bits equal to the sign bit; a normalised value has exactly 32
     // (the 33-bit two's-complement mantissa sits in bits 32–0).
     let lz = (s ^ (s >> 63)).leading_zeros() as i32;
@@ -182,7 +182,7 @@ pub(crate) const UNDERFLOW: u32 = crate::regs::St::UF | crate::regs::St::LUF;
 /// [`F40::MIN`] by sign and reports overflow; `e ≤ −128` gives zero and reports
 /// underflow. Returns the value and the range flags (0, [`OVERFLOW`] or [`UNDERFLOW`]).
 #[inline(always)]
-pub(crate) fn pack(m: i64, e: i32) -> (F40, u32) {
+pub(crate) const fn pack(m: i64, e: i32) -> (F40, u32) {
     // One compare for the common case: e ∈ [−127, 127] ⇔ (e + 127) as u32 ≤ 254.
     if ((e + 127) as u32) <= 254 {
         (
@@ -201,7 +201,7 @@ pub(crate) fn pack(m: i64, e: i32) -> (F40, u32) {
 
 /// Normalise and pack a working mantissa; zero gives zero with no flags.
 #[inline(always)]
-pub(crate) fn make(s: i64, e: i32) -> (F40, u32) {
+pub(crate) const fn make(s: i64, e: i32) -> (F40, u32) {
     if s == 0 {
         return (F40::ZERO, 0);
     }
@@ -216,7 +216,7 @@ pub(crate) const fn parts(x: F40) -> (i64, i32) {
 }
 
 /// Nearest value with `frac_bits` fraction bits (23 or 31), ties to even.
-fn from_f64_rounded(x: f64, frac_bits: u32) -> F40 {
+const fn from_f64_rounded(x: f64, frac_bits: u32) -> F40 {
     let bits = x.to_bits();
     let neg = bits >> 63 != 0;
     let biased = ((bits >> 52) & 0x7FF) as i32;
@@ -337,6 +337,17 @@ mod tests {
         assert_eq!(F40::from_f64(0.75 * 2f64.powi(-127)), F40::MIN_POSITIVE);
         assert_eq!(F40::from_f64(0.25 * 2f64.powi(-127)), F40::ZERO);
         assert_eq!(F40::from_f64(-(2f64.powi(-127))), F40::MAX_NEGATIVE);
+    }
+
+    #[test]
+    fn conversions_are_const() {
+        const TENTH: F40 = F40::from_f64_single(0.1);
+        const TENTH_X: F40 = F40::from_f64(0.1);
+        const BACK: f64 = TENTH.to_f64();
+        assert_eq!(TENTH.to_single(), 0xFC4C_CCCD);
+        assert_eq!(BACK, 0.1f32 as f64);
+        assert_eq!(TENTH_X, F40::from_f64(core::hint::black_box(0.1)));
+        assert_eq!(TENTH_X.man(), 0x4CCC_CCCD);
     }
 
     #[test]
