@@ -1,0 +1,300 @@
+//! A network of emulated C40 nodes and the run loop that drives it.
+//!
+//! ```no_run
+//! use c40::Machine;
+//! use c40_sim::{Network, Program, SimConfig};
+//!
+//! struct Hello;
+//! impl Program for Hello {
+//!     fn run<M: Machine>(self, m: &mut M) {
+//!         m.write(0x0030_1000, 42);
+//!     }
+//! }
+//!
+//! let mut net = Network::new(SimConfig::default());
+//! net.add_node(c40::memmap::MemoryMap::PPDS, Hello);
+//! let outcome = net.run();
+//! assert!(outcome.result.is_ok());
+//! ```
+
+use crate::error::{Blocked, NodeId, SimError};
+use crate::memory::GlobalSram;
+use crate::node::machine::{Resume, ShutdownUnwind, Yield};
+use crate::node::{NodeCore, NodeStats, SimMachine};
+use crate::sched::{Event, LogEntry, SimConfig, Slot, Status, World};
+use crate::time::{Cycle, NEVER};
+use c40::memmap::MemoryMap;
+use c40::Machine;
+use corosensei::stack::DefaultStack;
+use corosensei::{Coroutine, CoroutineResult};
+use std::cell::RefCell;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::rc::Rc;
+
+/// A firmware entry point: what one node runs from reset.
+///
+/// Generic over the machine, so the same program runs on the timed emulator and on the
+/// functional backend.
+pub trait Program: 'static {
+    /// Runs the program on `m`. Returning ends the node (the real firmware loops forever;
+    /// returning is how tests and bounded runs finish).
+    fn run<M: Machine>(self, m: &mut M);
+}
+
+type NodeCoroutine = Coroutine<Resume, Yield, NodeCore, DefaultStack>;
+
+/// A network of nodes ready to run.
+pub struct Network {
+    world: Rc<RefCell<World>>,
+    coroutines: Vec<Option<NodeCoroutine>>,
+    stack_bytes: usize,
+}
+
+/// What a node ended as.
+#[derive(Debug)]
+pub struct NodeReport {
+    /// The node's clock when the run ended (when it finished, stopped or blocked).
+    pub time: Cycle,
+    /// Whether its firmware returned.
+    pub finished: bool,
+    /// The processor-private state at the end: memories and registers.
+    pub core: NodeCore,
+}
+
+impl NodeReport {
+    /// The node's statistics.
+    pub fn stats(&self) -> &NodeStats {
+        &self.core.stats
+    }
+}
+
+/// The result of a run: the error that stopped it, if any, and everything the nodes
+/// produced up to then.
+#[derive(Debug)]
+pub struct RunOutcome {
+    /// `Ok` when every node's firmware returned.
+    pub result: Result<(), SimError>,
+    /// Each node at the end of the run.
+    pub nodes: Vec<NodeReport>,
+    /// The scheduler's decision log (empty unless [`SimConfig::keep_log`]).
+    pub log: Vec<LogEntry>,
+    /// The global SRAM at the end, if the board has one.
+    pub global: Option<GlobalSram>,
+}
+
+impl RunOutcome {
+    /// The latest clock any node reached.
+    pub fn end_time(&self) -> Cycle {
+        self.nodes.iter().map(|n| n.time).max().unwrap_or(0)
+    }
+}
+
+impl Network {
+    /// An empty network.
+    pub fn new(cfg: SimConfig) -> Network {
+        let stack_bytes = cfg.stack_bytes;
+        Network {
+            world: Rc::new(RefCell::new(World::new(cfg))),
+            coroutines: Vec::new(),
+            stack_bytes,
+        }
+    }
+
+    /// Gives the board a global SRAM of `words` words shared by all nodes (the PPDS has
+    /// 128K, [`c40::memmap::GLOBAL_SRAM_WORDS`]).
+    pub fn with_global_sram(self, words: u32) -> Network {
+        self.world.borrow_mut().global = Some(GlobalSram::new(words));
+        self
+    }
+
+    /// Adds a node that runs `program` from reset, with memories sized by `map`.
+    ///
+    /// # Errors
+    /// When the host cannot allocate the node's coroutine stack.
+    pub fn add_node<P: Program>(&mut self, map: MemoryMap, program: P) -> NodeId {
+        self.add_node_with(NodeCore::new(map), move |m: &mut SimMachine<'_>| {
+            program.run(m)
+        })
+    }
+
+    /// Adds a node with a prepared core (memories already loaded) running `f`. This is
+    /// the lower-level form of [`Network::add_node`], for tests and loaders.
+    pub fn add_node_with<F>(&mut self, core: NodeCore, f: F) -> NodeId
+    where
+        F: for<'y> FnOnce(&mut SimMachine<'y>) + 'static,
+    {
+        let id = self.coroutines.len();
+        self.world.borrow_mut().slots.push(Slot {
+            time: 0,
+            status: Status::Runnable,
+        });
+        let world = self.world.clone();
+        // A stack the host cannot allocate is a host problem, not an emulated one.
+        let stack = DefaultStack::new(self.stack_bytes).expect("allocate a coroutine stack");
+        let co = Coroutine::with_stack(
+            stack,
+            move |y: &corosensei::Yielder<Resume, Yield>, first| {
+                let mut m = SimMachine::new(id, core, world, y, first);
+                if let Err(payload) = catch_unwind(AssertUnwindSafe(|| f(&mut m))) {
+                    // A firmware panic: publish the node's clock so the report says when, then
+                    // let the panic continue to the scheduler. (The shutdown unwinding passes
+                    // through here too and is re-raised untouched.)
+                    if !payload.is::<ShutdownUnwind>() {
+                        m.publish_time();
+                    }
+                    std::panic::resume_unwind(payload);
+                }
+                m.finish()
+            },
+        );
+        self.coroutines.push(Some(co));
+        id
+    }
+
+    /// Runs until every node's firmware has returned, or an error stops the run.
+    pub fn run(mut self) -> RunOutcome {
+        let result = self.run_loop();
+        self.shutdown(result)
+    }
+
+    fn run_loop(&mut self) -> Result<(), SimError> {
+        loop {
+            let (next, ev_time) = {
+                let w = self.world.borrow();
+                (w.next_runnable(), w.events.peek_time())
+            };
+            match next {
+                Some((_, t)) if ev_time <= t => self.process_event(),
+                None if ev_time != NEVER => self.process_event(),
+                Some((node, _)) => self.resume(node)?,
+                None => return self.finished_or_deadlock(),
+            }
+        }
+    }
+
+    fn process_event(&mut self) {
+        let mut w = self.world.borrow_mut();
+        let Some((time, ev)) = w.events.pop() else {
+            return;
+        };
+        match ev {
+            Event::Wake { node, token } => w.wake(node, token, time),
+        }
+    }
+
+    fn resume(&mut self, node: NodeId) -> Result<(), SimError> {
+        let (now, limit) = {
+            let mut w = self.world.borrow_mut();
+            let now = w.slots[node].time;
+            let limit = w.horizon_for(node).saturating_add(w.cfg.quantum);
+            w.slots[node].status = Status::Running;
+            w.log(LogEntry::Resume {
+                node,
+                time: now,
+                limit,
+            });
+            (now, limit)
+        };
+        let co = self.coroutines[node]
+            .as_mut()
+            .expect("a runnable node has a coroutine");
+        let r = catch_unwind(AssertUnwindSafe(|| co.resume(Resume::Go { now, limit })));
+        match r {
+            Ok(CoroutineResult::Yield(Yield::Sync)) | Ok(CoroutineResult::Yield(Yield::Wait)) => {
+                Ok(())
+            }
+            Ok(CoroutineResult::Yield(Yield::Stop(err))) => Err(*err),
+            Ok(CoroutineResult::Return(core)) => {
+                let mut w = self.world.borrow_mut();
+                let t = w.slots[node].time;
+                w.final_cores_push(node, core, t);
+                self.coroutines[node] = None;
+                Ok(())
+            }
+            Err(payload) => {
+                self.coroutines[node] = None;
+                let mut w = self.world.borrow_mut();
+                w.slots[node].status = Status::Stopped;
+                let time = w.slots[node].time;
+                Err(SimError::FirmwarePanic {
+                    node,
+                    time,
+                    message: panic_message(&payload),
+                })
+            }
+        }
+    }
+
+    fn finished_or_deadlock(&self) -> Result<(), SimError> {
+        let w = self.world.borrow();
+        let mut blocked = Vec::new();
+        for (node, s) in w.slots.iter().enumerate() {
+            if let Status::Waiting(wait) = &s.status {
+                blocked.push(Blocked {
+                    node,
+                    time: wait.since,
+                    reason: wait.reason.clone(),
+                });
+            }
+        }
+        if blocked.is_empty() {
+            Ok(())
+        } else {
+            let time = w.slots.iter().map(|s| s.time).max().unwrap_or(0);
+            Err(SimError::Deadlock { time, blocked })
+        }
+    }
+
+    /// Ends every coroutine still alive (resuming it with `Shutdown` makes it hand its
+    /// core back and unwind), then collects the reports.
+    fn shutdown(mut self, result: Result<(), SimError>) -> RunOutcome {
+        for co in self.coroutines.iter_mut() {
+            if let Some(c) = co.as_mut() {
+                if c.started() && !c.done() {
+                    let r = catch_unwind(AssertUnwindSafe(|| c.resume(Resume::Shutdown)));
+                    if let Err(p) = r {
+                        debug_assert!(
+                            p.is::<ShutdownUnwind>(),
+                            "a coroutine unwound with a foreign payload"
+                        );
+                    }
+                }
+            }
+            // A coroutine never started has nothing to give back; dropping it is enough.
+            *co = None;
+        }
+        let mut w = self.world.borrow_mut();
+        let n = w.slots.len();
+        let mut nodes = Vec::with_capacity(n);
+        for id in 0..n {
+            let finished = matches!(w.slots[id].status, Status::Finished);
+            let (core, time) = match w.finals.get_mut(id).and_then(Option::take) {
+                Some((core, t)) => (core, t),
+                None => (NodeCore::default(), w.slots[id].time),
+            };
+            nodes.push(NodeReport {
+                time,
+                finished,
+                core,
+            });
+        }
+        let log = std::mem::take(&mut w.log);
+        let global = w.global.take();
+        RunOutcome {
+            result,
+            nodes,
+            log,
+            global,
+        }
+    }
+}
+
+fn panic_message(payload: &Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "panic with a non-string payload".to_string()
+    }
+}

@@ -1,0 +1,682 @@
+//! [`SimMachine`]: the timed [`Machine`] a node's firmware runs against.
+//!
+//! Every call first brings the node's clock up to date (the arithmetic charged since the
+//! previous call, through [`SimMeter`](crate::meter::SimMeter)), then — only when the
+//! clock has reached `next_sync` — takes the slow path: advance the timers, take pending
+//! interrupts, and give control back to the scheduler if the clock passed the node's
+//! limit. So interrupts are taken at machine-call boundaries, and the fast path of a
+//! local-SRAM access is a compare, a load and an add.
+
+use super::{NodeCore, NodeStats};
+use crate::error::{Access, Fault, NodeId, SimError, WaitReason};
+use crate::memory::Place;
+use crate::meter::take_pending;
+use crate::sched::{LogEntry, Status, Wait, World};
+use crate::time::Cycle;
+use c40::cost::Overhead;
+use c40::machine::Handler;
+use c40::memmap::{Addr, MapError, LOCAL_SRAM_BASE};
+use c40::periph::PeripheralReg;
+use c40::regs::{Die, Iie, Iif, Interrupt, St};
+use c40::Machine;
+use corosensei::Yielder;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+/// What the scheduler sends a node's coroutine when it resumes it.
+#[derive(Debug)]
+pub(crate) enum Resume {
+    /// Run from `now` until the clock passes `limit`.
+    Go { now: Cycle, limit: Cycle },
+    /// The run is over: hand the core back and unwind.
+    Shutdown,
+}
+
+/// What a node's coroutine tells the scheduler when it gives control back.
+#[derive(Debug)]
+pub(crate) enum Yield {
+    /// Its clock passed its limit; it is runnable (its status says so).
+    Sync,
+    /// It is waiting (its status holds the wait).
+    Wait,
+    /// It stopped on an error.
+    Stop(Box<SimError>),
+}
+
+/// The payload of the unwinding that ends a suspended node's coroutine at shutdown. It is
+/// never a panic of the firmware: the scheduler recognises and swallows it.
+pub(crate) struct ShutdownUnwind;
+
+/// A C40 node as its firmware sees it: a [`Machine`] with a clock.
+pub struct SimMachine<'y> {
+    id: NodeId,
+    core: NodeCore,
+    /// The node's clock.
+    now: Cycle,
+    /// The node may run until its clock passes this.
+    limit: Cycle,
+    /// The next clock value at which the slow path must run.
+    next_sync: Cycle,
+    /// Cost of a local SRAM access (1 + wait states).
+    sram_cost: Cycle,
+    cycle_limit: Cycle,
+    /// Interrupt-handler nesting depth (cycles charged inside go to `stats.interrupt`).
+    depth: u32,
+    /// Clock at the end of the previous machine call (for `max_call_gap`).
+    last_call: Cycle,
+    handlers: Vec<Handler<SimMachine<'y>>>,
+    world: Rc<RefCell<World>>,
+    yielder: &'y Yielder<Resume, Yield>,
+}
+
+impl<'y> SimMachine<'y> {
+    pub(crate) fn new(
+        id: NodeId,
+        core: NodeCore,
+        world: Rc<RefCell<World>>,
+        yielder: &'y Yielder<Resume, Yield>,
+        first: Resume,
+    ) -> SimMachine<'y> {
+        let cycle_limit = world.borrow().cfg.cycle_limit;
+        let sram_cost = 1 + core.memory.map().local_sram_wait as Cycle;
+        let mut m = SimMachine {
+            id,
+            core,
+            now: 0,
+            limit: 0,
+            next_sync: 0,
+            sram_cost,
+            cycle_limit,
+            depth: 0,
+            last_call: 0,
+            handlers: Vec::new(),
+            world,
+            yielder,
+        };
+        match first {
+            Resume::Go { now, limit } => {
+                m.now = now;
+                m.last_call = now;
+                m.limit = limit;
+            }
+            Resume::Shutdown => m.shutdown(),
+        }
+        m
+    }
+
+    /// The node's index.
+    pub fn id(&self) -> NodeId {
+        self.id
+    }
+
+    /// The node's clock (host-side inspection and tests; C40 firmware reads a timer).
+    pub fn now(&mut self) -> Cycle {
+        self.drain();
+        self.now
+    }
+
+    /// The node's statistics so far.
+    pub fn stats(&self) -> &NodeStats {
+        &self.core.stats
+    }
+
+    /// The processor-private state (memories, registers), for tests and host-side tools.
+    pub fn core(&self) -> &NodeCore {
+        &self.core
+    }
+
+    /// Publishes the node's clock to the scheduler (used when the firmware panics).
+    pub(crate) fn publish_time(&mut self) {
+        self.drain();
+        if let Ok(mut w) = self.world.try_borrow_mut() {
+            w.slots[self.id].time = self.now;
+        }
+    }
+
+    /// Hands the core back when the firmware returns.
+    pub(crate) fn finish(mut self) -> NodeCore {
+        self.drain();
+        let mut w = self.world.borrow_mut();
+        w.slots[self.id].time = self.now;
+        w.slots[self.id].status = Status::Finished;
+        drop(w);
+        std::mem::take(&mut self.core)
+    }
+
+    // ---- time -------------------------------------------------------------------------
+
+    #[inline(always)]
+    fn spend(&mut self, c: Cycle) {
+        self.now += c;
+        if self.depth == 0 {
+            self.core.stats.compute += c;
+        } else {
+            self.core.stats.interrupt += c;
+        }
+    }
+
+    /// Charges the arithmetic done since the last call.
+    #[inline(always)]
+    fn drain(&mut self) {
+        let p = take_pending();
+        self.spend(p);
+    }
+
+    /// The start of every machine call.
+    #[inline(always)]
+    fn enter(&mut self) {
+        self.drain();
+        let gap = self.now - self.last_call;
+        if gap > self.core.stats.max_call_gap {
+            self.core.stats.max_call_gap = gap;
+        }
+        self.core.stats.calls += 1;
+        if self.now >= self.next_sync {
+            self.sync();
+        }
+    }
+
+    /// The end of a machine call (for the call-gap statistic).
+    #[inline(always)]
+    fn leave(&mut self) {
+        self.last_call = self.now;
+    }
+
+    /// The slow path: timers, interrupts, the quantum, the runaway limit.
+    #[cold]
+    fn sync(&mut self) {
+        if self.now > self.cycle_limit {
+            let err = SimError::Runaway {
+                node: self.id,
+                time: self.now,
+                limit: self.cycle_limit,
+            };
+            self.stop(err);
+        }
+        self.core.advance_timers(self.now);
+        self.take_interrupts();
+        if self.now > self.limit {
+            self.suspend();
+        }
+        self.plan_sync();
+    }
+
+    /// Works out when the slow path must next run.
+    fn plan_sync(&mut self) {
+        let mut t = self
+            .limit
+            .saturating_add(1)
+            .min(self.cycle_limit.saturating_add(1));
+        if self.core.regs.st.gie() {
+            t = t.min(self.core.next_timer_interrupt());
+        }
+        self.next_sync = t;
+    }
+
+    /// Forces the slow path at the next call (after a control-register change).
+    fn resync_soon(&mut self) {
+        self.next_sync = 0;
+    }
+
+    /// Gives control back while staying runnable.
+    fn suspend(&mut self) {
+        {
+            let mut w = self.world.borrow_mut();
+            w.slots[self.id].time = self.now;
+            w.slots[self.id].status = Status::Runnable;
+            w.log(LogEntry::Suspend {
+                node: self.id,
+                time: self.now,
+                waiting: false,
+            });
+        }
+        self.core.stats.suspensions += 1;
+        let r = self.yielder.suspend(Yield::Sync);
+        self.resumed(r);
+    }
+
+    fn resumed(&mut self, r: Resume) {
+        match r {
+            Resume::Go { now, limit } => {
+                if now > self.now {
+                    self.core.stats.wait += now - self.now;
+                    self.now = now;
+                }
+                self.last_call = self.now;
+                self.limit = limit;
+            }
+            Resume::Shutdown => self.shutdown(),
+        }
+    }
+
+    /// Waits until `deadline` or a wake-up; returns with the clock at the wake time.
+    fn wait(&mut self, deadline: Cycle, reason: WaitReason, on_input: u8, on_output: u8) {
+        {
+            let mut w = self.world.borrow_mut();
+            let wait = Wait {
+                since: self.now,
+                deadline,
+                reason,
+                on_input,
+                on_output,
+                token: 0,
+            };
+            w.begin_wait(self.id, self.now, wait);
+            w.log(LogEntry::Suspend {
+                node: self.id,
+                time: self.now,
+                waiting: true,
+            });
+        }
+        self.core.stats.suspensions += 1;
+        let r = self.yielder.suspend(Yield::Wait);
+        self.resumed(r);
+    }
+
+    /// Stops the run with an error. Does not return.
+    fn stop(&mut self, err: SimError) -> ! {
+        {
+            let mut w = self.world.borrow_mut();
+            w.slots[self.id].time = self.now;
+            w.slots[self.id].status = Status::Stopped;
+        }
+        let r = self.yielder.suspend(Yield::Stop(Box::new(err)));
+        match r {
+            Resume::Shutdown | Resume::Go { .. } => self.shutdown(),
+        }
+    }
+
+    fn fault_here(&mut self, fault: Fault) -> ! {
+        let err = SimError::Fault {
+            node: self.id,
+            time: self.now,
+            fault,
+        };
+        self.stop(err)
+    }
+
+    /// Hands the core to the scheduler and unwinds the coroutine's stack.
+    fn shutdown(&mut self) -> ! {
+        let core = std::mem::take(&mut self.core);
+        self.world
+            .borrow_mut()
+            .final_cores_push(self.id, core, self.now);
+        std::panic::resume_unwind(Box::new(ShutdownUnwind))
+    }
+
+    // ---- interrupts ---------------------------------------------------------------
+
+    fn pending_interrupt(&self) -> Option<Interrupt> {
+        // Level sources (comm ports) join here when the ports are modelled; the latched
+        // ones are in IIF.
+        self.core.pending_latched()
+    }
+
+    fn take_interrupts(&mut self) {
+        loop {
+            let Some(irq) = self.pending_interrupt() else {
+                return;
+            };
+            if !self.core.regs.st.gie() && irq != Interrupt::Nmi {
+                return;
+            }
+            self.take(irq);
+        }
+    }
+
+    /// Takes one interrupt: acknowledge, save GIE in PGIE, clear GIE, fetch the vector,
+    /// run the handler, RETI (facts §4.2 describes this C4x behaviour; UNCONFIRMED there
+    /// and chosen here).
+    fn take(&mut self, irq: Interrupt) {
+        if let Some(flag) = irq.iif_flag() {
+            self.core.regs.iif.0 &= !flag;
+        }
+        let st = self.core.regs.st;
+        self.core.regs.st = st.with(St::PGIE, st.gie()).with(St::GIE, false);
+        self.core.stats.interrupts += 1;
+        {
+            let mut w = self.world.borrow_mut();
+            w.log(LogEntry::Interrupt {
+                node: self.id,
+                time: self.now,
+                vector: irq.vector(),
+            });
+        }
+        self.depth += 1;
+        self.spend(Overhead::InterruptService.cycles() as Cycle);
+        let vector_addr = self.core.regs.ivtp.wrapping_add(irq.vector());
+        let target = match self.memory_read(vector_addr) {
+            Ok(v) => v,
+            Err(_) => self.fault_here(Fault::BadVector {
+                irq,
+                vector_addr,
+                target: 0,
+            }),
+        };
+        let idx = target.wrapping_sub(self.core.code_base) as usize;
+        let Some(&handler) = self.handlers.get(idx) else {
+            self.fault_here(Fault::BadVector {
+                irq,
+                vector_addr,
+                target,
+            })
+        };
+        self.leave();
+        handler(self);
+        self.drain();
+        self.depth -= 1;
+        // RETI: GIE from PGIE.
+        let st = self.core.regs.st;
+        self.core.regs.st = st.with(St::GIE, st.pgie());
+        self.plan_sync();
+    }
+
+    // ---- memory -------------------------------------------------------------------
+
+    /// A memory read without the call bookkeeping (used for vector fetches).
+    fn memory_read(&mut self, addr: Addr) -> Result<u32, MapError> {
+        match self.core.memory.place(addr, false)? {
+            Place::Local {
+                region,
+                index,
+                wait,
+            } => {
+                self.spend(1 + wait as Cycle);
+                Ok(self.core.memory.get(region, index))
+            }
+            Place::Global { index, wait } => Ok(self.global_access(index, wait, None)),
+            Place::Peripheral { addr, .. } => Err(MapError::Unmapped { addr }),
+        }
+    }
+
+    /// A global-SRAM access: arbitrate for the shared bus, then read (or write).
+    fn global_access(&mut self, index: usize, wait: u32, write: Option<u32>) -> u32 {
+        let mut w = self.world.borrow_mut();
+        let Some(g) = w.global.as_mut() else { return 0 };
+        let done = g.arbitrate(self.now, 1 + wait as Cycle);
+        let v = match write {
+            Some(v) => {
+                g.set(index, v);
+                v
+            }
+            None => g.get(index),
+        };
+        drop(w);
+        let busy = done - self.now - (1 + wait as Cycle);
+        self.core.stats.wait += busy;
+        self.now += busy;
+        self.spend(1 + wait as Cycle);
+        v
+    }
+
+    #[cold]
+    fn read_slow(&mut self, addr: Addr) -> u32 {
+        match self.core.memory.place(addr, false) {
+            Ok(Place::Local {
+                region,
+                index,
+                wait,
+            }) => {
+                self.spend(1 + wait as Cycle);
+                self.core.memory.get(region, index)
+            }
+            Ok(Place::Global { index, wait }) => self.global_access(index, wait, None),
+            Ok(Place::Peripheral { addr, wait }) => {
+                self.spend(1 + wait as Cycle);
+                self.peripheral_read(addr)
+            }
+            Err(error) => self.fault_here(Fault::Memory {
+                access: Access::Read,
+                error,
+            }),
+        }
+    }
+
+    #[cold]
+    fn write_slow(&mut self, addr: Addr, value: u32) {
+        match self.core.memory.place(addr, true) {
+            Ok(Place::Local {
+                region,
+                index,
+                wait,
+            }) => {
+                self.spend(1 + wait as Cycle);
+                self.core.memory.set(region, index, value);
+            }
+            Ok(Place::Global { index, wait }) => {
+                self.global_access(index, wait, Some(value));
+            }
+            Ok(Place::Peripheral { addr, wait }) => {
+                self.spend(1 + wait as Cycle);
+                self.peripheral_write(addr, value);
+            }
+            Err(error) => self.fault_here(Fault::Memory {
+                access: Access::Write,
+                error,
+            }),
+        }
+    }
+
+    fn peripheral_read(&mut self, addr: Addr) -> u32 {
+        match PeripheralReg::decode(addr) {
+            Some(PeripheralReg::Gbcr) => self.core.bus_control[0],
+            Some(PeripheralReg::Lbcr) => self.core.bus_control[1],
+            Some(PeripheralReg::Timer(n, reg)) => {
+                self.core.advance_timers(self.now);
+                self.core.timers[n as usize].read(reg, self.now)
+            }
+            Some(PeripheralReg::CommPort(..)) | Some(PeripheralReg::Dma(..)) | None => self
+                .fault_here(Fault::NoRegister {
+                    access: Access::Read,
+                    addr,
+                }),
+        }
+    }
+
+    fn peripheral_write(&mut self, addr: Addr, value: u32) {
+        match PeripheralReg::decode(addr) {
+            Some(PeripheralReg::Gbcr) => self.core.bus_control[0] = value,
+            Some(PeripheralReg::Lbcr) => self.core.bus_control[1] = value,
+            Some(PeripheralReg::Timer(n, reg)) => {
+                self.core.advance_timers(self.now);
+                self.core.timers[n as usize].write(reg, value, self.now);
+                self.resync_soon();
+            }
+            Some(PeripheralReg::CommPort(..)) | Some(PeripheralReg::Dma(..)) | None => self
+                .fault_here(Fault::NoRegister {
+                    access: Access::Write,
+                    addr,
+                }),
+        }
+    }
+
+    fn set_vector_table(&mut self, register: &'static str, value: u32) {
+        if value & 0x1FF != 0 {
+            self.fault_here(Fault::MisalignedVectorTable { register, value });
+        }
+    }
+}
+
+impl Machine for SimMachine<'_> {
+    #[inline]
+    fn read(&mut self, addr: Addr) -> u32 {
+        self.enter();
+        let off = addr.wrapping_sub(LOCAL_SRAM_BASE) as usize;
+        let v = match self.core.memory.local_sram().get(off) {
+            Some(&v) => {
+                let c = self.sram_cost;
+                self.spend(c);
+                v
+            }
+            None => self.read_slow(addr),
+        };
+        self.leave();
+        v
+    }
+
+    #[inline]
+    fn write(&mut self, addr: Addr, value: u32) {
+        self.enter();
+        let off = addr.wrapping_sub(LOCAL_SRAM_BASE) as usize;
+        match self.core.memory.local_sram_mut().get_mut(off) {
+            Some(w) => {
+                *w = value;
+                let c = self.sram_cost;
+                self.spend(c);
+            }
+            None => self.write_slow(addr, value),
+        }
+        self.leave();
+    }
+
+    #[inline]
+    fn charge(&mut self, cost: Overhead) {
+        self.enter();
+        self.spend(cost.cycles() as Cycle);
+        self.leave();
+    }
+
+    fn st(&mut self) -> St {
+        self.enter();
+        self.spend(1);
+        self.leave();
+        self.core.regs.st
+    }
+    fn set_st(&mut self, st: St) {
+        self.enter();
+        self.spend(1);
+        self.core.regs.st = st;
+        self.resync_soon();
+        self.leave();
+    }
+    fn iie(&mut self) -> Iie {
+        self.enter();
+        self.spend(1);
+        self.leave();
+        self.core.regs.iie
+    }
+    fn set_iie(&mut self, iie: Iie) {
+        self.enter();
+        self.spend(1);
+        self.core.regs.iie = iie;
+        self.resync_soon();
+        self.leave();
+    }
+    fn iif(&mut self) -> Iif {
+        self.enter();
+        self.spend(1);
+        self.core.advance_timers(self.now);
+        self.leave();
+        self.core.regs.iif
+    }
+    fn set_iif(&mut self, iif: Iif) {
+        self.enter();
+        self.spend(1);
+        self.core.advance_timers(self.now);
+        self.core.regs.iif = iif;
+        self.resync_soon();
+        self.leave();
+    }
+    fn die(&mut self) -> Die {
+        self.enter();
+        self.spend(1);
+        self.leave();
+        self.core.regs.die
+    }
+    fn set_die(&mut self, die: Die) {
+        self.enter();
+        self.spend(1);
+        self.core.regs.die = die;
+        self.resync_soon();
+        self.leave();
+    }
+    fn ivtp(&mut self) -> Addr {
+        self.enter();
+        self.spend(1);
+        self.leave();
+        self.core.regs.ivtp
+    }
+    fn set_ivtp(&mut self, ivtp: Addr) {
+        self.enter();
+        self.spend(1);
+        self.set_vector_table("IVTP", ivtp);
+        self.core.regs.ivtp = ivtp;
+        self.leave();
+    }
+    fn tvtp(&mut self) -> Addr {
+        self.enter();
+        self.spend(1);
+        self.leave();
+        self.core.regs.tvtp
+    }
+    fn set_tvtp(&mut self, tvtp: Addr) {
+        self.enter();
+        self.spend(1);
+        self.set_vector_table("TVTP", tvtp);
+        self.core.regs.tvtp = tvtp;
+        self.leave();
+    }
+
+    fn idle(&mut self) {
+        self.enter();
+        self.spend(1);
+        let st = self.core.regs.st;
+        self.core.regs.st = st.with(St::GIE, true);
+        loop {
+            self.core.advance_timers(self.now);
+            if let Some(irq) = self.pending_interrupt() {
+                self.take(irq);
+                break;
+            }
+            let deadline = self.core.next_timer_interrupt();
+            let reason = WaitReason::Idle {
+                enabled: self.core.enabled_sources(),
+                gie: true,
+            };
+            self.wait(deadline, reason, 0, 0);
+        }
+        self.plan_sync();
+        self.leave();
+    }
+
+    fn install_handler(&mut self, vector: u32, handler: Handler<Self>) {
+        let idx = match self
+            .handlers
+            .iter()
+            .position(|&h| h as usize == handler as usize)
+        {
+            Some(i) => i,
+            None => {
+                self.handlers.push(handler);
+                self.handlers.len() - 1
+            }
+        };
+        let code_addr = self.core.code_base.wrapping_add(idx as u32);
+        let ivtp = self.core.regs.ivtp;
+        // install_int_vector stores the handler's address into the table: one write.
+        self.write(ivtp.wrapping_add(vector), code_addr);
+    }
+
+    fn fault(&mut self, reason: &'static str, value: u32) -> ! {
+        self.drain();
+        self.fault_here(Fault::Firmware { reason, value })
+    }
+
+    fn annotate(&mut self, tag: u32, value: u32) {
+        self.drain();
+        self.core.annotations.push((self.now, tag, value));
+    }
+}
+
+impl Default for NodeCore {
+    /// An empty core (no memory): what a machine holds after handing its core back.
+    fn default() -> Self {
+        let empty = c40::memmap::MemoryMap {
+            local_sram_words: 0,
+            eprom_words: 0,
+            global_sram_words: 0,
+            ..c40::memmap::MemoryMap::PPDS
+        };
+        NodeCore::new(empty)
+    }
+}

@@ -1,0 +1,294 @@
+//! The deterministic scheduler's shared state: the event queue, each node's published
+//! status, and the resources nodes share (global SRAM; links and devices arrive with the
+//! comm ports).
+//!
+//! # Execution model (see `docs/execution-model.md`)
+//! Each node runs its firmware on its own coroutine with its own clock. The scheduler
+//! always resumes the runnable node with the earliest clock (ties: lowest node index),
+//! after first processing every pending event at or before that time (ties: insertion
+//! order). A resumed node runs until its clock passes its *limit* — the earliest clock of
+//! any other runnable node or pending event, plus the **quantum** — or until it waits.
+//! Cross-node effects are therefore ordered by (time, sequence), and a node runs ahead of
+//! the rest of the machine by at most the quantum (temporal decoupling, as SystemC
+//! TLM-2.0's quantum keeper). Nothing depends on host threads or host time.
+
+use crate::error::{NodeId, WaitReason};
+use crate::memory::GlobalSram;
+use crate::time::{Cycle, NEVER};
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+/// Settings of a run that do not change what the firmware computes, only how exactly
+/// and how fast time is modelled.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct SimConfig {
+    /// How far (in cycles) a node may run ahead of the earliest other activity before it
+    /// synchronises. 0 orders every shared access exactly; the reference setting is one
+    /// comm-port word time (5 cycles), for which comm-port traffic is exact as well
+    /// (`docs/execution-model.md` §"The quantum").
+    pub quantum: Cycle,
+    /// A node whose clock passes this is stopped as a runaway.
+    pub cycle_limit: Cycle,
+    /// Host stack size of each node's coroutine, in bytes.
+    pub stack_bytes: usize,
+    /// Whether to keep the scheduler's decision log (for determinism tests).
+    pub keep_log: bool,
+}
+
+/// One comm-port word time at the peak rate: 5 H1 cycles (20 MB/s at 25 MHz H1; facts
+/// §2.4, DERIVED).
+pub const WORD_TIME: Cycle = 5;
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            quantum: DEFAULT_QUANTUM,
+            cycle_limit: 250_000_000_000, // 10 000 emulated seconds
+            stack_bytes: 1 << 20,
+            keep_log: false,
+        }
+    }
+}
+
+/// The default quantum, chosen by measurement (`docs/results.md`, fidelity chart).
+pub const DEFAULT_QUANTUM: Cycle = WORD_TIME;
+
+impl SimConfig {
+    /// The reference fidelity setting: one comm-port word time.
+    pub fn reference() -> SimConfig {
+        SimConfig {
+            quantum: WORD_TIME,
+            ..SimConfig::default()
+        }
+    }
+    /// A copy with another quantum.
+    pub fn with_quantum(mut self, quantum: Cycle) -> SimConfig {
+        self.quantum = quantum;
+        self
+    }
+    /// A copy that keeps the decision log.
+    pub fn with_log(mut self) -> SimConfig {
+        self.keep_log = true;
+        self
+    }
+    /// A copy with another runaway limit.
+    pub fn with_cycle_limit(mut self, limit: Cycle) -> SimConfig {
+        self.cycle_limit = limit;
+        self
+    }
+}
+
+/// What a node is doing, as the scheduler sees it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Status {
+    /// Ready to run from its published time.
+    Runnable,
+    /// Its coroutine is executing.
+    Running,
+    /// Waiting for a wake-up.
+    Waiting(Wait),
+    /// The firmware returned.
+    Finished,
+    /// Stopped by an error.
+    Stopped,
+}
+
+/// A node's wait: what wakes it and when it started.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct Wait {
+    /// When the wait began.
+    pub since: Cycle,
+    /// Wake at this time whatever else happens (a timer or DMA deadline), or NEVER.
+    pub deadline: Cycle,
+    /// Why, for deadlock reports.
+    pub reason: WaitReason,
+    /// Comm ports whose input becoming non-empty wakes the node (bit n = port n).
+    pub on_input: u8,
+    /// Comm ports whose output gaining room wakes the node.
+    pub on_output: u8,
+    /// Distinguishes this wait from earlier ones, so stale wake events are ignored.
+    pub token: u64,
+}
+
+/// A node's scheduling slot.
+#[derive(Clone, Debug)]
+pub(crate) struct Slot {
+    /// The node's clock as last published (exact while not running).
+    pub time: Cycle,
+    pub status: Status,
+}
+
+/// Something that happens at a time, independently of any node's code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum Event {
+    /// Wake a waiting node if its wait still has this token.
+    Wake { node: NodeId, token: u64 },
+}
+
+/// The event queue, ordered by (time, insertion sequence): simultaneous events run in
+/// the order they were scheduled, so every run is reproducible (NeXosim's
+/// `PriorityQueue` rule).
+#[derive(Debug, Default)]
+pub(crate) struct EventQueue {
+    heap: BinaryHeap<Reverse<(Cycle, u64, Event)>>,
+    seq: u64,
+}
+
+impl EventQueue {
+    pub fn push(&mut self, time: Cycle, ev: Event) {
+        self.seq += 1;
+        self.heap.push(Reverse((time, self.seq, ev)));
+    }
+    pub fn peek_time(&self) -> Cycle {
+        self.heap.peek().map_or(NEVER, |Reverse((t, _, _))| *t)
+    }
+    pub fn pop(&mut self) -> Option<(Cycle, Event)> {
+        self.heap.pop().map(|Reverse((t, _, e))| (t, e))
+    }
+}
+
+/// One decision of the scheduler, for determinism tests and debugging.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum LogEntry {
+    /// A node was resumed at a time with a limit.
+    Resume {
+        /// The node.
+        node: NodeId,
+        /// Its clock.
+        time: Cycle,
+        /// How far it may run.
+        limit: Cycle,
+    },
+    /// A node gave control back at a time.
+    Suspend {
+        /// The node.
+        node: NodeId,
+        /// Its clock.
+        time: Cycle,
+        /// Whether it is now waiting (rather than still runnable).
+        waiting: bool,
+    },
+    /// A node took an interrupt.
+    Interrupt {
+        /// The node.
+        node: NodeId,
+        /// Its clock.
+        time: Cycle,
+        /// The vector offset.
+        vector: u32,
+    },
+    /// A waiting node was woken.
+    Wake {
+        /// The node.
+        node: NodeId,
+        /// The wake time.
+        time: Cycle,
+    },
+}
+
+/// Everything nodes share. Owned by the scheduler; a running node borrows it only inside
+/// a machine call and never across a suspension.
+#[derive(Debug)]
+pub(crate) struct World {
+    pub cfg: SimConfig,
+    pub slots: Vec<Slot>,
+    pub events: EventQueue,
+    pub global: Option<GlobalSram>,
+    pub log: Vec<LogEntry>,
+    /// Cores handed back by nodes that finished or were shut down, with their final time.
+    pub finals: Vec<Option<(crate::node::NodeCore, Cycle)>>,
+    next_token: u64,
+}
+
+impl World {
+    pub fn new(cfg: SimConfig) -> World {
+        World {
+            cfg,
+            slots: Vec::new(),
+            events: EventQueue::default(),
+            global: None,
+            log: Vec::new(),
+            finals: Vec::new(),
+            next_token: 0,
+        }
+    }
+
+    pub fn final_cores_push(&mut self, node: NodeId, core: crate::node::NodeCore, time: Cycle) {
+        if self.finals.len() <= node {
+            self.finals.resize_with(node + 1, || None);
+        }
+        self.finals[node] = Some((core, time));
+    }
+
+    pub fn token(&mut self) -> u64 {
+        self.next_token += 1;
+        self.next_token
+    }
+
+    pub fn log(&mut self, e: LogEntry) {
+        if self.cfg.keep_log {
+            self.log.push(e);
+        }
+    }
+
+    /// The last clock value at which node `n` may still act before it would overtake the
+    /// rest of the machine, not counting the quantum.
+    ///
+    /// Everything is ordered by (time, kind, node): at equal times pending events come
+    /// before nodes, and nodes go in index order. So `n` may act at `t` while `t` is
+    /// before every pending event, and before every other runnable node `j` — or at the
+    /// same time as `j` when `n < j`. With a quantum of 0 this gives the exact order.
+    /// The caller guarantees `n` is the next node in that order (so nothing underflows).
+    pub fn horizon_for(&self, n: NodeId) -> Cycle {
+        let mut h = self.events.peek_time().saturating_sub(1);
+        for (j, s) in self.slots.iter().enumerate() {
+            if j != n && matches!(s.status, Status::Runnable) {
+                let t = if j < n {
+                    s.time.saturating_sub(1)
+                } else {
+                    s.time
+                };
+                h = h.min(t);
+            }
+        }
+        h
+    }
+
+    /// The runnable node with the earliest clock (ties: lowest index).
+    pub fn next_runnable(&self) -> Option<(NodeId, Cycle)> {
+        let mut best: Option<(NodeId, Cycle)> = None;
+        for (i, s) in self.slots.iter().enumerate() {
+            if matches!(s.status, Status::Runnable) && best.is_none_or(|(_, t)| s.time < t) {
+                best = Some((i, s.time));
+            }
+        }
+        best
+    }
+
+    /// Puts a node to wait; schedules its deadline.
+    pub fn begin_wait(&mut self, node: NodeId, time: Cycle, mut wait: Wait) -> u64 {
+        let token = self.token();
+        wait.token = token;
+        if wait.deadline != NEVER {
+            self.events
+                .push(wait.deadline.max(time), Event::Wake { node, token });
+        }
+        self.slots[node].time = time;
+        self.slots[node].status = Status::Waiting(wait);
+        token
+    }
+
+    /// Wakes a waiting node at `time` if its wait still carries `token`.
+    pub fn wake(&mut self, node: NodeId, token: u64, time: Cycle) {
+        let slot = &mut self.slots[node];
+        if let Status::Waiting(w) = &slot.status {
+            if w.token == token {
+                slot.time = slot.time.max(time);
+                slot.status = Status::Runnable;
+                let t = slot.time;
+                self.log(LogEntry::Wake { node, time: t });
+            }
+        }
+    }
+}
