@@ -11,7 +11,7 @@
 //! −∞; overflow saturates to [`F40::MAX`] or [`F40::MIN`] and sets V and LV; underflow
 //! (a result exponent ≤ −128) gives zero and sets UF and LUF.
 
-use super::extended::{make, normalize, pack, parts, OVERFLOW, UNDERFLOW};
+use super::extended::{make, make_sum, normalize, pack, parts, OVERFLOW, UNDERFLOW};
 use super::{Flags, F40};
 use crate::regs::St;
 
@@ -31,16 +31,14 @@ fn add_core(a: F40, b: F40) -> (F40, u32) {
     }
     let (ma, ea) = parts(a);
     let (mb, eb) = parts(b);
-    // Order the operands by exponent with selects rather than a branch: the larger
-    // exponent is as likely to be either operand's, so a branch would mispredict.
-    let swap = eb > ea;
-    let (hi, lo) = if swap { (mb, ma) } else { (ma, mb) };
-    let (ehi, elo) = if swap { (eb, ea) } else { (ea, eb) };
-    let d = ehi - elo;
-    if d >= 32 {
-        return (if swap { b } else { a }, 0);
+    // Align both operands to the larger exponent: one of the two shifts is 0, so there
+    // is no operand swap (and no branch to mispredict on which one is larger).
+    let e = if ea > eb { ea } else { eb };
+    let (da, db) = (e - ea, e - eb);
+    if da | db >= 32 {
+        return (if da == 0 { a } else { b }, 0);
     }
-    make(hi + (lo >> d), ehi)
+    make_sum((ma >> da) + (mb >> db), e)
 }
 
 /// SUBF `a − b`. Like ADDF (facts §5.3): `b` zero returns `a` unchanged; `a` zero, or
@@ -56,19 +54,12 @@ fn sub_core(a: F40, b: F40) -> (F40, u32) {
     }
     let (ma, ea) = parts(a);
     let (mb, eb) = parts(b);
-    if ea >= eb {
-        let d = ea - eb;
-        if d >= 32 {
-            return (a, 0);
-        }
-        make(ma - (mb >> d), ea)
-    } else {
-        let d = eb - ea;
-        if d >= 32 {
-            return neg_core(b);
-        }
-        make((ma >> d) - mb, eb)
+    let e = if ea > eb { ea } else { eb };
+    let (da, db) = (e - ea, e - eb);
+    if da | db >= 32 {
+        return if da == 0 { (a, 0) } else { neg_core(b) };
     }
+    make_sum((ma >> da) - (mb >> db), e)
 }
 
 /// MPYF: the C40 multiplies the full 32-bit mantissas (sign and 31 fraction bits, with

@@ -172,6 +172,18 @@ pub(crate) const fn normalize(s: i64, e: i32) -> (i64, i32) {
     (m, e - k)
 }
 
+/// [`normalize`] for a sum or difference of two working mantissas: `s ≠ 0` and
+/// `|s| ≤ 2^33`, so at most one right shift is needed (`k ≥ −1`). Then
+/// `(s << (k + 1)) >> 1` does either direction with one variable shift: the left shift
+/// keeps at least one redundant sign bit, and the final arithmetic shift truncates
+/// exactly as the one-bit right shift would.
+#[inline(always)]
+pub(crate) const fn normalize_sum(s: i64, e: i32) -> (i64, i32) {
+    let lz = (s ^ (s >> 63)).leading_zeros() as i32;
+    let k = lz - 32; // ∈ [−1, 32]
+    ((s << (k + 1)) >> 1, e - k)
+}
+
 /// Flag bits of a range check: overflow (V and the latched LV) or underflow (UF and
 /// the latched LUF). These are the `St` masks (facts §4.2).
 pub(crate) const OVERFLOW: u32 = crate::regs::St::V | crate::regs::St::LV;
@@ -206,6 +218,16 @@ pub(crate) const fn make(s: i64, e: i32) -> (F40, u32) {
         return (F40::ZERO, 0);
     }
     let (m, e) = normalize(s, e);
+    pack(m, e)
+}
+
+/// Normalise and pack a sum (see [`normalize_sum`]); zero gives zero with no flags.
+#[inline(always)]
+pub(crate) const fn make_sum(s: i64, e: i32) -> (F40, u32) {
+    if s == 0 {
+        return (F40::ZERO, 0);
+    }
+    let (m, e) = normalize_sum(s, e);
     pack(m, e)
 }
 
@@ -314,6 +336,23 @@ mod tests {
         assert_eq!(normalize(1 << 32, 0), (1 << 31, 1));
         assert_eq!(normalize(-(1i64 << 31), 0), (-(1i64 << 32), -1));
         assert_eq!(normalize(-(3i64 << 32), 0), (-(3i64 << 30), 2));
+        for s in [
+            1i64,
+            -1,
+            2,
+            -2,
+            1 << 31,
+            -(1 << 31),
+            (1 << 32) - 1,
+            1 << 32,
+            -(1 << 32),
+            (1 << 33) - 1,
+            -(1 << 33),
+            12345,
+            -98765,
+        ] {
+            assert_eq!(normalize_sum(s, 7), normalize(s, 7), "{s}");
+        }
     }
 
     #[test]
