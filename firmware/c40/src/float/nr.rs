@@ -33,6 +33,48 @@ const TWO: F40 = F40::from_parts(1, 0);
 const THREE_HALVES: F40 = F40::from_parts(0, 0x4000_0000);
 const HALF: F40 = F40::from_parts(-1, 0);
 
+/// `floor(2^40 / d)` for `d ∈ [2^31, 2^32]`, by one `f64` division. Exact: the true
+/// quotient lies in `[2^8, 2^9]`; when it is not an integer it is at least `1/d ≥
+/// 2^−32` from the next one, and the correctly rounded `f64` quotient is within
+/// 2^−44 of it, so truncation gives the floor. (`tests::seed_divisions_are_exact`
+/// checks it against integer division.)
+#[inline(always)]
+fn floor_2_40_div(d: u64) -> u64 {
+    ((1u64 << 40) as f64 / d as f64) as u64
+}
+
+/// `ceil(2^40 / d)` for `d ∈ [2^31, 2^32]`, by the same argument.
+#[inline(always)]
+fn ceil_2_40_div(d: u64) -> u64 {
+    let q = (1u64 << 40) as f64 / d as f64;
+    let t = q as u64;
+    t + ((t as f64) < q) as u64
+}
+
+/// For `n ∈ [2^32, 2^34)` in bucket `i = (n >> 24) − 256`: `floor(√(2^50 / n))` at the
+/// top of the bucket, a lower bound of the bucket's values. Across one bucket the value
+/// changes by at most 1 (checked by `tests::rsqrf_table_needs_one_correction`).
+const RSQRF_TABLE: [u16; 768] = {
+    let mut t = [0u16; 768];
+    let mut i = 0;
+    while i < 768 {
+        let top = ((257 + i as u64) << 24) - 1;
+        t[i] = ((1u64 << 50) / top).isqrt() as u16;
+        i += 1;
+    }
+    t
+};
+
+/// `floor(√(2^50 / n)) = floor(2^25/√n)` for `n ∈ [2^32, 2^34)`: the table's lower
+/// bound, plus one if `(y + 1)²·n ≤ 2^50` (exact integer check; the product is below
+/// 2^53).
+#[inline(always)]
+fn rsqrt_2_25(n: u64) -> u64 {
+    let i = ((n >> 24) as usize).wrapping_sub(256).min(767);
+    let y = RSQRF_TABLE[i] as u64;
+    y + ((y + 1) * (y + 1) * n <= 1 << 50) as u64
+}
+
 #[inline(always)]
 fn rcpf_core(x: F40) -> (F40, u32) {
     if x.is_zero() {
@@ -42,11 +84,10 @@ fn rcpf_core(x: F40) -> (F40, u32) {
     // x = m·2^(e−31). 1/x = (2^40/m)/2^8 · 2^(−e−1): the quotient, floored to an integer,
     // is the mantissa with 8 fraction bits (the 31-bit working mantissa is it << 23).
     let y = if m > 0 {
-        ((1u64 << 40) / m as u64) as i64 // ∈ (2^8, 2^9]
+        floor_2_40_div(m as u64) as i64 // ∈ (2^8, 2^9]
     } else {
-        let a = m.unsigned_abs(); // ∈ (2^31, 2^32]
-                                  // Floor of a negative quotient: −ceil(2^40 / |m|) ∈ [−2^9, −2^8].
-        -((((1u64 << 40) + a - 1) / a) as i64)
+        // Floor of a negative quotient: −ceil(2^40 / |m|) ∈ [−2^9, −2^8], |m| ∈ (2^31, 2^32].
+        -(ceil_2_40_div(m.unsigned_abs()) as i64)
     };
     make(y << 23, -e - 1)
 }
@@ -63,10 +104,9 @@ fn rsqrf_core(x: F40) -> (F40, u32) {
     // Make the exponent even: x = m'·2^(e'−31), m' ∈ [2^31, 2^33).
     let (m, e) = if e & 1 != 0 { (m << 1, e - 1) } else { (m, e) };
     // x = n·2^(e'−32) with n = 2m' ∈ [2^32, 2^34), so 1/√x = (2^25/√n)·2^(−25 − (e'−32)/2).
-    // y = floor(2^25/√n) = floor(√(floor(2^50/n))) ∈ [2^8, 2^9] is the mantissa with 8
-    // fraction bits at exponent −1 − e'/2.
-    let n = (m as u64) << 1;
-    let y = ((1u64 << 50) / n).isqrt() as i64;
+    // y = floor(2^25/√n) ∈ [2^8, 2^9] is the mantissa with 8 fraction bits at exponent
+    // −1 − e'/2.
+    let y = rsqrt_2_25((m as u64) << 1) as i64;
     make(y << 23, -1 - e / 2)
 }
 
@@ -334,5 +374,62 @@ mod tests {
         assert_eq!(op::DIV, op::div_cycles(op::RUNTIME_NR_STEPS));
         assert_eq!(op::SQRT, op::sqrt_cycles(op::RUNTIME_NR_STEPS));
         assert_eq!(op::RECIP, op::recip_cycles(op::RUNTIME_NR_STEPS));
+    }
+
+    #[test]
+    fn seed_divisions_are_exact() {
+        let mut r: u64 = 0x1234_5678_9ABC_DEF0;
+        let check = |d: u64| {
+            assert_eq!(floor_2_40_div(d), (1u64 << 40) / d, "floor {d:#x}");
+            assert_eq!(ceil_2_40_div(d), (1u64 << 40).div_ceil(d), "ceil {d:#x}");
+        };
+        for k in 0..=(1u64 << 12) {
+            // Every 2^19-wide step of the range, its neighbours, and a random point.
+            let d = (1u64 << 31) + (k << 19);
+            for dd in [d.saturating_sub(1), d, d + 1] {
+                if (1u64 << 31..=1u64 << 32).contains(&dd) {
+                    check(dd);
+                }
+            }
+            r = r
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            check((1u64 << 31) + (r >> 33));
+        }
+        // The divisors of 2^40 in range (exact quotients) and their neighbours.
+        for p in 31..=32 {
+            check(1u64 << p);
+            check((1u64 << p) - 1);
+        }
+        for q in 256u64..=512 {
+            let d = (1u64 << 40) / q;
+            for dd in [d - 1, d, d + 1] {
+                if (1u64 << 31..=1u64 << 32).contains(&dd) {
+                    check(dd);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rsqrf_table_needs_one_correction() {
+        for i in 0..768u64 {
+            let lo = (256 + i) << 24;
+            let hi = ((257 + i) << 24) - 1;
+            for n in [lo, lo + 1, (lo + hi) / 2, hi - 1, hi] {
+                assert_eq!(rsqrt_2_25(n), ((1u64 << 50) / n).isqrt(), "n = {n:#x}");
+            }
+            let (ymax, ymin) = (((1u64 << 50) / lo).isqrt(), ((1u64 << 50) / hi).isqrt());
+            assert!(ymax - ymin <= 1, "bucket {i}");
+        }
+        // Where the exact value steps: n just below and above (y+1)²·n = 2^50.
+        for y in 256u64..=512 {
+            let n = (1u64 << 50) / (y * y);
+            for nn in [n - 1, n, n + 1] {
+                if (1u64 << 32..1u64 << 34).contains(&nn) {
+                    assert_eq!(rsqrt_2_25(nn), ((1u64 << 50) / nn).isqrt(), "n = {nn:#x}");
+                }
+            }
+        }
     }
 }
