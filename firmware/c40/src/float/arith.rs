@@ -43,7 +43,10 @@ fn add_core(a: F40, b: F40) -> (F40, u32) {
 
 /// SUBF `a − b`. Like ADDF (facts §5.3): `b` zero returns `a` unchanged; `a` zero, or
 /// `a`'s exponent 32 or more below `b`'s, returns NEGF(`b`); `b`'s exponent 32 or more
-/// below returns `a`. An exact zero difference does not set UF.
+/// below returns `a`. The smaller-exponent operand is truncated by the alignment shift
+/// *before* the subtraction, as the facts describe the algorithm, so when that operand
+/// is the subtrahend the difference is rounded up, not down (the one C40 operation that
+/// can round toward +∞). An exact zero difference does not set UF.
 #[inline(always)]
 fn sub_core(a: F40, b: F40) -> (F40, u32) {
     if b.is_zero() {
