@@ -39,6 +39,7 @@ pub mod network;
 pub mod node;
 pub mod sched;
 pub mod time;
+pub mod topology;
 
 pub use error::{Fault, NodeId, SimError, WaitReason};
 pub use meter::{SimMeter, C40};
