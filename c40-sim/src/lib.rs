@@ -31,6 +31,7 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod commport;
 pub mod error;
 pub mod functional;
 pub mod memory;
