@@ -26,7 +26,7 @@
 //! reset owning the token, ports 3–5 do not, so every link must join a port 0–2 to a port
 //! 3–5 (usually port k to port k+3). [`Topology`] values are always valid: they are made
 //! by [`Topology::new`] (which runs [`TopologySpec::validate`]), by the file readers, or
-//! by the generators ([`ppds`], [`grid2d`], [`grid3d`], [`line`], [`ring`], [`single`],
+//! by the generators ([`ppds`], [`grid2d`], [`grid3d`], [`line()`], [`ring`], [`single`],
 //! [`generate`]). Nothing here panics on bad input; every error names what is wrong and
 //! where (link or device index, node, port, and the file and line when read from a
 //! file).
@@ -781,6 +781,39 @@ impl TopologySpec {
     pub fn validate(&self) -> Result<(), TopologyError> {
         validate(self, None)
     }
+
+    /// The spec as TOML text, checked or not (for writing deliberately bad files);
+    /// [`Topology::from_toml_str`] reads a valid one back equal. Deterministic: links and
+    /// devices in order, each `[[link]]` tagged with its index.
+    pub fn to_toml(&self) -> String {
+        let s = self;
+        let mut out = String::new();
+        out.push_str(&format!(
+            "# {}, root {}, {}, {}. Format: docs/topology.md.\n",
+            count(s.nodes, "node"),
+            s.root,
+            count(s.links.len(), "link"),
+            count(s.devices.len(), "device"),
+        ));
+        out.push_str("# Ports 0-2 own the token at reset, ports 3-5 do not.\n");
+        out.push_str(&format!("name = {}\n", toml_string(&s.name)));
+        out.push_str(&format!("nodes = {}\nroot = {}\n", s.nodes, s.root));
+        for (i, l) in s.links.iter().enumerate() {
+            out.push_str(&format!(
+                "\n[[link]] # {i}\na = [{}, {}]\nb = [{}, {}]\n",
+                l.a.node, l.a.port, l.b.node, l.b.port
+            ));
+        }
+        for (i, d) in s.devices.iter().enumerate() {
+            out.push_str(&format!(
+                "\n[[device]] # {i}\nkind = {}\nnode = {}\nport = {}\n",
+                toml_string(d.kind.name()),
+                d.at.node,
+                d.at.port
+            ));
+        }
+        out
+    }
 }
 
 fn validate(spec: &TopologySpec, src: Option<&Lines>) -> Result<(), TopologyError> {
@@ -1068,34 +1101,7 @@ impl Topology {
     /// The topology as TOML text that [`Topology::from_toml_str`] reads back equal.
     /// Deterministic: links and devices in order, each `[[link]]` tagged with its index.
     pub fn to_toml(&self) -> String {
-        let s = &self.spec;
-        let mut out = String::new();
-        out.push_str(&format!(
-            "# {} nodes, root {}, {} links, {} device{}. Format: docs/topology.md.\n",
-            s.nodes,
-            s.root,
-            s.links.len(),
-            s.devices.len(),
-            if s.devices.len() == 1 { "" } else { "s" }
-        ));
-        out.push_str("# Ports 0-2 own the token at reset, ports 3-5 do not.\n");
-        out.push_str(&format!("name = {}\n", toml_string(&s.name)));
-        out.push_str(&format!("nodes = {}\nroot = {}\n", s.nodes, s.root));
-        for (i, l) in s.links.iter().enumerate() {
-            out.push_str(&format!(
-                "\n[[link]] # {i}\na = [{}, {}]\nb = [{}, {}]\n",
-                l.a.node, l.a.port, l.b.node, l.b.port
-            ));
-        }
-        for (i, d) in s.devices.iter().enumerate() {
-            out.push_str(&format!(
-                "\n[[device]] # {i}\nkind = {}\nnode = {}\nport = {}\n",
-                toml_string(d.kind.name()),
-                d.at.node,
-                d.at.port
-            ));
-        }
-        out
+        self.spec.to_toml()
     }
 
     /// The name.
@@ -1161,6 +1167,15 @@ impl Topology {
     /// The forwarding table (computed now: O(nodes × (nodes + links))).
     pub fn routes(&self) -> Routes {
         Routes::new(self)
+    }
+}
+
+/// "1 node", "2 nodes".
+fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
     }
 }
 
@@ -1405,9 +1420,10 @@ pub struct Hop {
 /// a message on (thesis §4.4.1: a node forwards each message not addressed to it).
 ///
 /// Routes are shortest paths (BFS over the links); where several first hops are equally
-/// short, the lowest port number wins. Every route therefore uses its ports in
-/// non-decreasing order; on the generated grids (+x, +y, +z on ports 0, 1, 2 and −x, −y,
-/// −z on 3, 4, 5) that is the fixed direction order +x, +y, +z, −x, −y, −z. The PC is
+/// short, the lowest port number wins. On a generated grid with every mesh link (+x, +y,
+/// +z on ports 0, 1, 2 and −x, −y, −z on 3, 4, 5) a route therefore uses its ports in
+/// non-decreasing order: the fixed direction order +x, +y, +z, −x, −y, −z (not x-y-z
+/// dimension order: a route going −x and +y takes +y first). The PC is
 /// reached through the root: the root sends on its printer-port card, every other node
 /// towards the root. All lookups are total: a node id out of range gives `None`.
 #[derive(Clone, Debug, PartialEq, Eq)]
