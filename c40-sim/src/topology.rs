@@ -1622,7 +1622,12 @@ impl GridShape {
     /// The node at coordinates `c`, if inside the grid.
     pub fn node(&self, c: [usize; 3]) -> Option<NodeId> {
         if c[0] < self.x && c[1] < self.y && c[2] < self.z {
-            Some(c[0] + self.x * (c[1] + self.y * c[2]))
+            // Checked: a shape too large for usize has no ids, rather than a panic.
+            self.y
+                .checked_mul(c[2])?
+                .checked_add(c[1])?
+                .checked_mul(self.x)?
+                .checked_add(c[0])
         } else {
             None
         }
@@ -1886,6 +1891,19 @@ mod tests {
     #[test]
     fn toml_string_escapes() {
         assert_eq!(toml_string("a\"b\\c\n\u{1}"), "\"a\\\"b\\\\c\\n\\u0001\"");
+    }
+
+    #[test]
+    fn huge_grid_shapes_do_not_overflow() {
+        let s = GridShape {
+            x: usize::MAX,
+            y: usize::MAX,
+            z: 2,
+        };
+        assert_eq!(s.node_count(), None);
+        assert_eq!(s.node([0, 0, 1]), None);
+        assert_eq!(s.coords(5), None);
+        assert_eq!(s.manhattan(0, 1), None);
     }
 
     #[test]
