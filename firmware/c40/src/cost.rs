@@ -101,16 +101,108 @@ pub enum Overhead {
     /// Taking an interrupt: the pipeline flush and vector fetch, plus the C interrupt
     /// routine's context save and restore, and RETI.
     InterruptService,
+    /// Ray tracer: one pixel of the block loop (`Raytrace()`, thesis Appendix B):
+    /// the `Trace_a_ray` arguments, `Write_pixel`, `grey_scale`, the buffer store, the
+    /// loop.
+    RtPixel,
+    /// Ray tracer: one `Trace()` call below the depth limit (MTV `trace.c`), apart
+    /// from the search and the shading.
+    RtTrace,
+    /// Ray tracer: one search of the hierarchies (MTV `Intersect`), fixed part:
+    /// `num`/`den` set-up, queue reset, final empty test.
+    RtIntersect,
+    /// Ray tracer: one `CheckAndEnqueue` call and set-up (MTV `intersec.c`).
+    RtSlabTest,
+    /// Ray tracer: one slab of `CheckAndEnqueue`'s loop (swap, clip and reject
+    /// tests).
+    RtSlabAxis,
+    /// Ray tracer: one `PriorityQueueInsert` (MTV `pqueue.c`) without its sift
+    /// steps.
+    RtPqInsert,
+    /// Ray tracer: one sift step of the heap (a swap and the next loop test).
+    RtPqSift,
+    /// Ray tracer: one pop of `Intersect`'s loop: `PriorityQueueEmpty`,
+    /// `PriorityQueueDelete` without sift steps, the distance cut, the kind test.
+    RtPqDelete,
+    /// Ray tracer: a composite taken from the queue (its child loop's set-up).
+    RtBvVisit,
+    /// Ray tracer: one primitive intersection called through the object's
+    /// procedure table.
+    RtPrimTest,
+    /// Ray tracer: a primitive hit that becomes the nearest so far.
+    RtHitUpdate,
+    /// Ray tracer: one edge of the polygon crossing-number test.
+    RtPolygonEdge,
+    /// Ray tracer: a ray that hit: hit point, normal call, flip, and `Shade()`'s
+    /// fixed part (MTV `shade.c`).
+    RtShade,
+    /// Ray tracer: one light of `Shade`'s loop (vector to the light, facing
+    /// tests).
+    RtLight,
+    /// Ray tracer: a shadow ray's set-up and shadow-cache lookup.
+    RtShadowRay,
+    /// Ray tracer: `Shadow()` when the cache did not answer (calls, result,
+    /// cache update).
+    RtShadowSearch,
+    /// Ray tracer: an unblocked light: diffuse bookkeeping and the highlight tests.
+    RtLit,
+    /// Ray tracer: the Phong highlight's `pow` call and its three adds.
+    RtHighlight,
+    /// Ray tracer: a reflected or transmitted ray spawned by `Shade`.
+    RtSecondary,
+    /// Ray tracer: building one object record (MTV `MakeSphere` and friends).
+    RtMakeObject,
+    /// Ray tracer: one `SortAndSplit` call (MTV `bound.c`) with `FindAxis`'s fixed
+    /// part and the sort's set-up.
+    RtSplit,
+    /// Ray tracer: one object of `FindAxis`'s loop (with MTV's compare-min,
+    /// store-max quirk).
+    RtFindAxisObject,
+    /// Ray tracer: one comparison of the build's sort (`compslabs` through a
+    /// pointer).
+    RtSortCompare,
+    /// Ray tracer: one entry moved by the build's sort.
+    RtSortMove,
+    /// Ray tracer: a new composite of at most `BUNCHINGFACTOR` entries.
+    RtBuildComposite,
+    /// Ray tracer: one child of a new composite (copy and extents union).
+    RtBuildChild,
 }
 
 impl Overhead {
     /// Every entry, for documentation and tests.
-    pub const ALL: [Overhead; 5] = [
+    pub const ALL: [Overhead; 31] = [
         Overhead::Call,
         Overhead::LoopIteration,
         Overhead::Branch,
         Overhead::Bookkeeping,
         Overhead::InterruptService,
+        Overhead::RtPixel,
+        Overhead::RtTrace,
+        Overhead::RtIntersect,
+        Overhead::RtSlabTest,
+        Overhead::RtSlabAxis,
+        Overhead::RtPqInsert,
+        Overhead::RtPqSift,
+        Overhead::RtPqDelete,
+        Overhead::RtBvVisit,
+        Overhead::RtPrimTest,
+        Overhead::RtHitUpdate,
+        Overhead::RtPolygonEdge,
+        Overhead::RtShade,
+        Overhead::RtLight,
+        Overhead::RtShadowRay,
+        Overhead::RtShadowSearch,
+        Overhead::RtLit,
+        Overhead::RtHighlight,
+        Overhead::RtSecondary,
+        Overhead::RtMakeObject,
+        Overhead::RtSplit,
+        Overhead::RtFindAxisObject,
+        Overhead::RtSortCompare,
+        Overhead::RtSortMove,
+        Overhead::RtBuildComposite,
+        Overhead::RtBuildChild,
     ];
 
     /// The entry's cost in H1 cycles.
@@ -127,6 +219,34 @@ impl Overhead {
             // a C routine may use (R0–R3 integer and float halves, AR0–AR2, DP, IR0) + the
             // matching POPs + RETI 4: see docs/cost-model.md.
             Overhead::InterruptService => 4 + 1 + 18 + 18 + 1 + 4,
+            // The ray tracer's entries (firmware/raytrace): each is the sum of the
+            // sequence written out in docs/cost-model.md, "Ray tracer".
+            Overhead::RtPixel => 111,
+            Overhead::RtTrace => 43,
+            Overhead::RtIntersect => 83,
+            Overhead::RtSlabTest => 23,
+            Overhead::RtSlabAxis => 32,
+            Overhead::RtPqInsert => 61,
+            Overhead::RtPqSift => 29,
+            Overhead::RtPqDelete => 79,
+            Overhead::RtBvVisit => 9,
+            Overhead::RtPrimTest => 28,
+            Overhead::RtHitUpdate => 18,
+            Overhead::RtPolygonEdge => 23,
+            Overhead::RtShade => 106,
+            Overhead::RtLight => 36,
+            Overhead::RtShadowRay => 22,
+            Overhead::RtShadowSearch => 42,
+            Overhead::RtLit => 14,
+            Overhead::RtHighlight => 21,
+            Overhead::RtSecondary => 46,
+            Overhead::RtMakeObject => 48,
+            Overhead::RtSplit => 140,
+            Overhead::RtFindAxisObject => 63,
+            Overhead::RtSortCompare => 48,
+            Overhead::RtSortMove => 8,
+            Overhead::RtBuildComposite => 57,
+            Overhead::RtBuildChild => 65,
         }
     }
 
@@ -138,6 +258,32 @@ impl Overhead {
             Overhead::Branch => "branch",
             Overhead::Bookkeeping => "bookkeeping",
             Overhead::InterruptService => "interrupt service",
+            Overhead::RtPixel => "rt pixel",
+            Overhead::RtTrace => "rt trace",
+            Overhead::RtIntersect => "rt intersect",
+            Overhead::RtSlabTest => "rt slab test",
+            Overhead::RtSlabAxis => "rt slab axis",
+            Overhead::RtPqInsert => "rt pq insert",
+            Overhead::RtPqSift => "rt pq sift",
+            Overhead::RtPqDelete => "rt pq delete",
+            Overhead::RtBvVisit => "rt bv visit",
+            Overhead::RtPrimTest => "rt prim test",
+            Overhead::RtHitUpdate => "rt hit update",
+            Overhead::RtPolygonEdge => "rt polygon edge",
+            Overhead::RtShade => "rt shade",
+            Overhead::RtLight => "rt light",
+            Overhead::RtShadowRay => "rt shadow ray",
+            Overhead::RtShadowSearch => "rt shadow search",
+            Overhead::RtLit => "rt lit",
+            Overhead::RtHighlight => "rt highlight",
+            Overhead::RtSecondary => "rt secondary",
+            Overhead::RtMakeObject => "rt make object",
+            Overhead::RtSplit => "rt split",
+            Overhead::RtFindAxisObject => "rt find axis object",
+            Overhead::RtSortCompare => "rt sort compare",
+            Overhead::RtSortMove => "rt sort move",
+            Overhead::RtBuildComposite => "rt build composite",
+            Overhead::RtBuildChild => "rt build child",
         }
     }
 }
