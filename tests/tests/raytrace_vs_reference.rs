@@ -1,0 +1,443 @@
+//! The firmware ray tracer (`ppds-raytrace`) against the host's reference renderer
+//! (`ppds_host::reference`), on the project's scenes, with `f64` and the C40's own
+//! arithmetic (`c40::F40`: 40-bit registers, single-precision memory).
+//!
+//! Both implement `docs/ray-tracer.md` independently; this measures how closely they
+//! agree (PSNR of the 8-bit images) and asserts bounds that were measured and leave a
+//! margin:
+//!
+//! * `f64`: the two compute the same formulas in the same order, so the images are
+//!   identical but for the few pixels where the runtime's single-precision-grade `tan`
+//!   and `pow` (`c40::rts`) shift a value across a rounding boundary: PSNR ≥ 50 dB.
+//! * C40: the scene is stored in single precision and computed in 40-bit registers;
+//!   edges and highlights move by fractions of a pixel: PSNR ≥ 40 dB (the project's
+//!   image-accuracy target).
+//!
+//! Run with `--nocapture` to see the figures and the host time of each render.
+
+use c40::cost::Overhead;
+use c40::machine::Handler;
+use c40::memmap::{Addr, LOCAL_SRAM_BASE};
+use c40::regs::{Die, Iie, Iif, St};
+use c40::{Machine, Scalar, F40};
+use ppds_host::image::{Image, PixelFormat as HostFormat};
+use ppds_host::reference;
+use ppds_host::scene::{Scene as HostScene, Shape as HostShape};
+use ppds_raytrace as rt;
+use rt::{Arena, Block, Hierarchy, NoObserver, Options, PixelFormat, Search, Vec3};
+use std::time::Instant;
+
+const W: u32 = 64;
+const H: u32 = 48;
+
+/// A node's memory as a flat word array, counting cycles (1 per access plus the
+/// overhead entries). Accesses outside it fail the test.
+struct Flat {
+    base: Addr,
+    mem: Vec<u32>,
+    cycles: u64,
+}
+
+impl Flat {
+    fn new(base: Addr, words: usize) -> Flat {
+        Flat {
+            base,
+            mem: vec![0; words],
+            cycles: 0,
+        }
+    }
+    fn slot(&self, addr: Addr) -> usize {
+        let i = addr.wrapping_sub(self.base) as usize;
+        assert!(i < self.mem.len(), "access outside memory: {addr:#010x}");
+        i
+    }
+}
+
+impl Machine for Flat {
+    fn read(&mut self, addr: Addr) -> u32 {
+        self.cycles += 1;
+        self.mem[self.slot(addr)]
+    }
+    fn write(&mut self, addr: Addr, value: u32) {
+        self.cycles += 1;
+        let i = self.slot(addr);
+        self.mem[i] = value;
+    }
+    fn charge(&mut self, cost: Overhead) {
+        self.cycles += cost.cycles() as u64;
+    }
+    fn st(&mut self) -> St {
+        St::default()
+    }
+    fn set_st(&mut self, _: St) {}
+    fn iie(&mut self) -> Iie {
+        Iie::default()
+    }
+    fn set_iie(&mut self, _: Iie) {}
+    fn iif(&mut self) -> Iif {
+        Iif::default()
+    }
+    fn set_iif(&mut self, _: Iif) {}
+    fn die(&mut self) -> Die {
+        Die::default()
+    }
+    fn set_die(&mut self, _: Die) {}
+    fn ivtp(&mut self) -> Addr {
+        0
+    }
+    fn set_ivtp(&mut self, _: Addr) {}
+    fn tvtp(&mut self) -> Addr {
+        0
+    }
+    fn set_tvtp(&mut self, _: Addr) {}
+    fn idle(&mut self) {}
+    fn install_handler(&mut self, _: u32, _: Handler<Self>) {}
+    fn fault(&mut self, reason: &'static str, value: u32) -> ! {
+        panic!("fault: {reason} ({value:#x})")
+    }
+}
+
+fn v<S: Scalar>(p: [f64; 3]) -> Vec3<S> {
+    Vec3::from_f64(p[0], p[1], p[2])
+}
+
+/// The adapter: the host scene as firmware records. The scene record goes first, then
+/// the objects of each hierarchy in their own arena (so each is position independent).
+/// `parts` lists, per hierarchy, the ids of its objects (an object may be in several).
+struct Loaded {
+    m: Flat,
+    scene: rt::Scene,
+    hierarchies: Vec<Hierarchy>,
+    out: Addr,
+}
+
+fn shape_size(s: &HostShape) -> rt::ShapeSize {
+    match s {
+        HostShape::Sphere { .. } => rt::ShapeSize::Sphere,
+        HostShape::Cone { .. } => rt::ShapeSize::Cone,
+        HostShape::Polygon { vertices } => rt::ShapeSize::Polygon {
+            vertices: vertices.len() as u32,
+        },
+        HostShape::Patch { .. } => rt::ShapeSize::Patch,
+    }
+}
+
+fn load<S: Scalar>(hs: &HostScene, parts: &[Vec<u32>], words: usize) -> Loaded {
+    let mut m = Flat::new(LOCAL_SRAM_BASE, words);
+    let mut arena = Arena::new(LOCAL_SRAM_BASE, words as u32);
+    let nl = hs.lights.len() as u32;
+    let ns = hs.surfaces.len() as u32;
+    let scene = rt::Scene::create::<S, _>(&mut m, &mut arena, nl, ns, rt::MAX_LEVEL).unwrap();
+    let cam = &hs.camera;
+    scene
+        .set_view(
+            &mut m,
+            &rt::Camera {
+                from: v::<S>(cam.from.to_array()),
+                at: v::<S>(cam.at.to_array()),
+                up: v::<S>(cam.up.to_array()),
+                angle: S::from_f64(cam.angle),
+            },
+            W,
+            H,
+        )
+        .unwrap();
+    scene.set_background(&mut m, v::<S>(hs.background.to_array()));
+    for (i, l) in hs.lights.iter().enumerate() {
+        scene
+            .set_light(&mut m, i as u32, v::<S>(l.position.to_array()))
+            .unwrap();
+    }
+    for (i, s) in hs.surfaces.iter().enumerate() {
+        let surf = rt::Surface {
+            color: v::<S>(s.color.to_array()),
+            kd: S::from_f64(s.kd),
+            ks: S::from_f64(s.ks),
+            shine: S::from_f64(s.shine),
+            kt: S::from_f64(s.kt),
+            ior: S::from_f64(s.ior),
+        };
+        scene.set_surface(&mut m, i as u32, &surf).unwrap();
+    }
+    let out = arena.alloc(W * H).unwrap();
+    let mut hierarchies = vec![];
+    for ids in parts {
+        // The PC side's check before sending: does this node's share fit?
+        let objects: Vec<_> = ids.iter().map(|&id| hs.object(id).unwrap()).collect();
+        let fp = rt::footprint(
+            objects.iter().map(|o| shape_size(&o.shape)),
+            S::WORDS as u32,
+        );
+        assert!(fp.peak() <= arena.available() as u64, "{fp:?} does not fit");
+        let mut part = Arena::new(arena.base() + arena.used(), fp.peak() as u32);
+        arena.alloc(fp.permanent() as u32).unwrap();
+        let mut addrs = vec![];
+        for o in objects {
+            let (id, surface) = (o.id, o.surface as u32);
+            let addr = match &o.shape {
+                HostShape::Sphere { center, radius } => rt::store_sphere(
+                    &mut m,
+                    &mut part,
+                    id,
+                    surface,
+                    v::<S>(center.to_array()),
+                    S::from_f64(*radius),
+                ),
+                HostShape::Cone {
+                    base,
+                    base_radius,
+                    apex,
+                    apex_radius,
+                } => rt::store_cone(
+                    &mut m,
+                    &mut part,
+                    id,
+                    surface,
+                    v::<S>(base.to_array()),
+                    S::from_f64(*base_radius),
+                    v::<S>(apex.to_array()),
+                    S::from_f64(*apex_radius),
+                ),
+                HostShape::Polygon { vertices } => {
+                    let vs: Vec<Vec3<S>> = vertices.iter().map(|p| v::<S>(p.to_array())).collect();
+                    let shape = rt::Shape::Polygon { vertices: &vs };
+                    rt::store_object(&mut m, &mut part, id, surface, &shape)
+                }
+                HostShape::Patch { vertices, normals } => rt::store_patch(
+                    &mut m,
+                    &mut part,
+                    id,
+                    surface,
+                    vertices.map(|p| v::<S>(p.to_array())),
+                    normals.map(|p| v::<S>(p.to_array())),
+                ),
+            }
+            .unwrap();
+            addrs.push(addr);
+        }
+        let h = rt::build_from_slice::<S, _>(&mut m, &mut part, &addrs).unwrap();
+        assert_eq!(part.used() as u64, fp.permanent(), "footprint is exact");
+        hierarchies.push(h);
+    }
+    Loaded {
+        m,
+        scene,
+        hierarchies,
+        out,
+    }
+}
+
+fn parse(name: &str) -> HostScene {
+    let path = format!("{}/../scenes/{name}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    ppds_host::nff::parse_str(&text, name).unwrap().scene
+}
+
+fn all_ids(hs: &HostScene) -> Vec<Vec<u32>> {
+    vec![hs.objects.iter().map(|o| o.id).collect()]
+}
+
+/// Renders blocks (each traced with the hierarchies in the order given for it) into an
+/// image; returns the image, the emulated cycles and the host time.
+fn render<S: Scalar>(
+    l: &mut Loaded,
+    format: PixelFormat,
+    search: Search,
+    blocks: &[(Block, Vec<Hierarchy>)],
+) -> (Image, rt::Stats, u64, f64) {
+    let opts = Options {
+        search,
+        format,
+        shadow_cache: true,
+    };
+    let mut words = vec![0u32; (W * H) as usize];
+    let mut stats = rt::Stats::default();
+    let c0 = l.m.cycles;
+    let t0 = Instant::now();
+    for (b, hs) in blocks {
+        let s =
+            rt::trace_block::<S, _, _>(&mut l.m, &l.scene, hs, *b, l.out, opts, &mut NoObserver)
+                .unwrap();
+        stats.add(&s);
+        let bw = b.x1 - b.x0;
+        for k in 0..b.pixels() as u32 {
+            let (x, y) = (b.x0 + k % bw, b.y0 + k / bw);
+            words[(y * W + x) as usize] = l.m.mem[(l.out - l.m.base + k) as usize];
+        }
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    let hf = match format {
+        PixelFormat::Grey => HostFormat::Grey,
+        PixelFormat::Rgb => HostFormat::Rgb,
+    };
+    let img = Image::from_words(hf, W, H, &words).unwrap();
+    (img, stats, l.m.cycles - c0, secs)
+}
+
+fn whole(l: &Loaded) -> Vec<(Block, Vec<Hierarchy>)> {
+    vec![(
+        Block {
+            x0: 0,
+            y0: 0,
+            x1: W,
+            y1: H,
+        },
+        l.hierarchies.clone(),
+    )]
+}
+
+fn compare<S: Scalar>(name: &str, min_grey: f64, min_rgb: f64) {
+    let hs = parse(name);
+    let t0 = Instant::now();
+    let refs = [
+        reference::render(&hs, W, H, &reference::Options::default()),
+        reference::render(
+            &hs,
+            W,
+            H,
+            &reference::Options {
+                format: HostFormat::Rgb,
+                ..reference::Options::default()
+            },
+        ),
+    ];
+    let ref_secs = t0.elapsed().as_secs_f64() / 2.0;
+    for (k, format) in [PixelFormat::Grey, PixelFormat::Rgb]
+        .into_iter()
+        .enumerate()
+    {
+        let mut l = load::<S>(&hs, &all_ids(&hs), 0x1_0000);
+        let blocks = whole(&l);
+        let (img, stats, cycles, secs) = render::<S>(&mut l, format, Search::Nearest, &blocks);
+        let cmp = img.compare(&refs[k]).unwrap();
+        println!(
+            "{name} {W}×{H} {} {format:?}: {cmp}; host {:.3} s (reference {:.3} s); \
+             {} emulated cycles ({:.1} ms at 40 ns), {} rays, {} shadow rays",
+            S::NAME,
+            secs,
+            ref_secs,
+            cycles,
+            cycles as f64 * 40e-9 * 1e3,
+            stats.rays,
+            stats.shadow_rays
+        );
+        let min = if format == PixelFormat::Grey {
+            min_grey
+        } else {
+            min_rgb
+        };
+        assert!(
+            cmp.psnr >= min,
+            "{name} {} {format:?}: PSNR {:.2} dB below {min} dB ({cmp})",
+            S::NAME,
+            cmp.psnr
+        );
+    }
+}
+
+#[test]
+fn thesis_20_f64() {
+    compare::<f64>("thesis-20.nff", 50.0, 50.0);
+}
+
+#[test]
+fn thesis_20_c40() {
+    compare::<F40>("thesis-20.nff", 40.0, 40.0);
+}
+
+#[test]
+fn balls_2_f64() {
+    compare::<f64>("balls-2.nff", 50.0, 50.0);
+}
+
+#[test]
+fn balls_2_c40() {
+    compare::<F40>("balls-2.nff", 40.0, 40.0);
+}
+
+/// The thesis's object partitioning and its `Trace_a_ray` shortcut, measured: four
+/// "node spaces" (quadrants of the scene by the sign of the object's centre in the two
+/// image-plane axes, objects overlapping a boundary in both), four nodes each tracing a
+/// quarter of the image with its own space first. The true nearest search gives the
+/// single-hierarchy image exactly; the shortcut's error is reported.
+fn partitioned<S: Scalar>(name: &str) -> (f64, f64) {
+    let hs = parse(name);
+    let cam = &hs.camera;
+    let d = (cam.at - cam.from).normalize();
+    let r = d.cross(cam.up).normalize();
+    let u = r.cross(d);
+    let mut parts = vec![vec![]; 4];
+    for o in &hs.objects {
+        let b = o.bounds();
+        let (lo_r, hi_r) = ((b.min - cam.at).dot(r), (b.max - cam.at).dot(r));
+        let (lo_u, hi_u) = ((b.min - cam.at).dot(u), (b.max - cam.at).dot(u));
+        for (k, part) in parts.iter_mut().enumerate() {
+            let right = k % 2 == 1;
+            let top = k / 2 == 0;
+            let in_r = if right {
+                hi_r.max(lo_r) >= 0.0
+            } else {
+                lo_r.min(hi_r) <= 0.0
+            };
+            let in_u = if top {
+                hi_u.max(lo_u) >= 0.0
+            } else {
+                lo_u.min(hi_u) <= 0.0
+            };
+            if in_r && in_u {
+                part.push(o.id);
+            }
+        }
+    }
+    let mut single = load::<S>(&hs, &all_ids(&hs), 0x1_0000);
+    let b = whole(&single);
+    let (truth, _, _, _) = render::<S>(&mut single, PixelFormat::Grey, Search::Nearest, &b);
+    let mut l = load::<S>(&hs, &parts, 0x2_0000);
+    let quarter = |k: u32| Block {
+        x0: (k % 2) * W / 2,
+        y0: (k / 2) * H / 2,
+        x1: (k % 2 + 1) * W / 2,
+        y1: (k / 2 + 1) * H / 2,
+    };
+    let blocks: Vec<(Block, Vec<Hierarchy>)> = (0..4u32)
+        .map(|k| {
+            let mut order = vec![l.hierarchies[k as usize]];
+            order.extend(
+                (0..4)
+                    .filter(|&j| j != k as usize)
+                    .map(|j| l.hierarchies[j]),
+            );
+            (quarter(k), order)
+        })
+        .collect();
+    let (full, _, _, _) = render::<S>(&mut l, PixelFormat::Grey, Search::Nearest, &blocks);
+    assert_eq!(
+        full.compare(&truth).unwrap().differing,
+        0,
+        "true nearest over 4 spaces"
+    );
+    let (short, st, _, _) = render::<S>(&mut l, PixelFormat::Grey, Search::LocalFirst, &blocks);
+    let cmp = short.compare(&truth).unwrap();
+    let reference = reference::render(&hs, W, H, &reference::Options::default());
+    let vs_ref = short.compare(&reference).unwrap();
+    println!(
+        "{name} {} partitioned into {:?} objects: shortcut vs true nearest: {cmp}; \
+         vs reference: {vs_ref}; {} remote searches",
+        S::NAME,
+        parts.iter().map(Vec::len).collect::<Vec<_>>(),
+        st.remote_searches
+    );
+    (cmp.psnr, vs_ref.psnr)
+}
+
+#[test]
+fn partitioned_shortcut_error_balls_2() {
+    let (p, _) = partitioned::<F40>("balls-2.nff");
+    // Measured, not a target: the shortcut loses reflections of remote spheres.
+    assert!(p.is_finite(), "on balls-2 the shortcut changes some pixels");
+}
+
+#[test]
+fn partitioned_shortcut_error_thesis_20() {
+    let _ = partitioned::<F40>("thesis-20.nff");
+}
