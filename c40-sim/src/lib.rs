@@ -34,6 +34,7 @@
 pub mod commport;
 pub mod error;
 pub mod functional;
+pub mod interconnect;
 pub mod memory;
 pub mod meter;
 pub mod network;
@@ -44,7 +45,7 @@ pub mod topology;
 
 pub use error::{Fault, NodeId, SimError, WaitReason};
 pub use meter::{SimMeter, C40};
-pub use network::{Network, NodeReport, Program, RunOutcome};
+pub use network::{LinkReport, Network, NodeReport, Program, RunOutcome};
 pub use node::SimMachine;
 pub use sched::{SimConfig, WORD_TIME};
 pub use time::Cycle;

@@ -17,7 +17,9 @@
 //! assert!(outcome.result.is_ok());
 //! ```
 
+use crate::commport::{LinkEvent, LinkTiming};
 use crate::error::{Blocked, NodeId, SimError};
+use crate::interconnect::Attach;
 use crate::memory::GlobalSram;
 use crate::node::machine::{Resume, ShutdownUnwind, Yield};
 use crate::node::{NodeCore, NodeStats, SimMachine};
@@ -80,6 +82,20 @@ pub struct RunOutcome {
     pub log: Vec<LogEntry>,
     /// The global SRAM at the end, if the board has one.
     pub global: Option<GlobalSram>,
+    /// What crossed each link.
+    pub links: Vec<LinkReport>,
+}
+
+/// What crossed one link during a run.
+#[derive(Debug)]
+pub struct LinkReport {
+    /// What sits at end A (the token owner at reset) and end B.
+    pub ends: [Attach; 2],
+    /// Every word and handover, in order.
+    pub events: Vec<LinkEvent>,
+    /// Actions that reached the link after it had processed their cycle (possible only
+    /// when nodes run ahead by more than a word time; 0 at the reference quantum).
+    pub late_actions: u64,
 }
 
 impl RunOutcome {
@@ -105,6 +121,52 @@ impl Network {
     pub fn with_global_sram(self, words: u32) -> Network {
         self.world.borrow_mut().global = Some(GlobalSram::new(words));
         self
+    }
+
+    /// Joins two node ports with a link. Exactly one of the two ports must own the token
+    /// at reset (ports 0–2 do, facts §2.3): that end becomes the link's end `A`.
+    ///
+    /// # Errors
+    /// A port number above 5, a port already connected, or two ports that both own (or
+    /// both lack) the token at reset.
+    pub fn connect(&mut self, a: (NodeId, u8), b: (NodeId, u8), timing: LinkTiming) -> Result<usize, SimError> {
+        timing.validate().map_err(SimError::Config)?;
+        for (node, port) in [a, b] {
+            if port > 5 {
+                return Err(SimError::Config(format!("node {node} has no comm port {port} (ports are 0–5)")));
+            }
+            let w = self.world.borrow();
+            if w.ports.get(node).and_then(|p| p[port as usize]).is_some() {
+                return Err(SimError::Config(format!("node {node} port {port} is already connected")));
+            }
+        }
+        let (owner, other) = match (a.1 < 3, b.1 < 3) {
+            (true, false) => (a, b),
+            (false, true) => (b, a),
+            (true, true) => {
+                return Err(SimError::Config(format!(
+                    "link between node {} port {} and node {} port {}: both own the token at reset (ports 0–2); wire port k to port k+3",
+                    a.0, a.1, b.0, b.1
+                )))
+            }
+            (false, false) => {
+                return Err(SimError::Config(format!(
+                    "link between node {} port {} and node {} port {}: neither owns the token at reset (ports 3–5); wire port k to port k+3",
+                    a.0, a.1, b.0, b.1
+                )))
+            }
+        };
+        let mut w = self.world.borrow_mut();
+        Ok(w.add_link(
+            timing,
+            Attach::Node { node: owner.0, port: owner.1 },
+            Attach::Node { node: other.0, port: other.1 },
+        ))
+    }
+
+    /// The events of every link so far, in link order (for tests and reports).
+    pub fn link_count(&self) -> usize {
+        self.world.borrow().links.len()
     }
 
     /// Adds a node that runs `program` from reset, with memories sized by `map`.
@@ -179,6 +241,7 @@ impl Network {
         };
         match ev {
             Event::Wake { node, token } => w.wake(node, token, time),
+            Event::LinkStep { link } => w.link_step(link, time),
         }
     }
 
@@ -280,11 +343,21 @@ impl Network {
         }
         let log = std::mem::take(&mut w.log);
         let global = w.global.take();
+        let links = w
+            .links
+            .iter_mut()
+            .map(|s| LinkReport {
+                ends: s.ends,
+                events: s.link.drain_events().collect(),
+                late_actions: s.link.late_actions(),
+            })
+            .collect();
         RunOutcome {
             result,
             nodes,
             log,
             global,
+            links,
         }
     }
 }

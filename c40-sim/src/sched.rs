@@ -107,6 +107,8 @@ pub(crate) struct Wait {
     pub on_input: u8,
     /// Comm ports whose output gaining room wakes the node.
     pub on_output: u8,
+    /// Comm ports on which any word completion wakes the node (ICFULL, OCEMPTY).
+    pub on_change: u8,
     /// Distinguishes this wait from earlier ones, so stale wake events are ignored.
     pub token: u64,
 }
@@ -124,6 +126,8 @@ pub(crate) struct Slot {
 pub(crate) enum Event {
     /// Wake a waiting node if its wait still has this token.
     Wake { node: NodeId, token: u64 },
+    /// Process a link through the previous cycle.
+    LinkStep { link: usize },
 }
 
 /// The event queue, ordered by (time, insertion sequence): simultaneous events run in
@@ -198,6 +202,12 @@ pub(crate) struct World {
     pub log: Vec<LogEntry>,
     /// Cores handed back by nodes that finished or were shut down, with their final time.
     pub finals: Vec<Option<(crate::node::NodeCore, Cycle)>>,
+    /// The comm-port links.
+    pub links: Vec<crate::interconnect::LinkSlot>,
+    /// For each node and port, its link and end.
+    pub ports: Vec<[Option<(usize, crate::commport::End)>; 6]>,
+    /// Timing of links created for unconnected ports.
+    pub link_timing: crate::commport::LinkTiming,
     next_token: u64,
 }
 
@@ -210,6 +220,9 @@ impl World {
             global: None,
             log: Vec::new(),
             finals: Vec::new(),
+            links: Vec::new(),
+            ports: Vec::new(),
+            link_timing: crate::commport::LinkTiming::default(),
             next_token: 0,
         }
     }

@@ -67,6 +67,8 @@ pub struct WordLink {
     frontier: Cycle,
     events: Vec<LinkEvent>,
     late: u64,
+    /// Cycle of the last word completion.
+    last_change: Option<Cycle>,
 }
 
 impl WordLink {
@@ -81,6 +83,7 @@ impl WordLink {
             frontier: 0,
             events: Vec::new(),
             late: 0,
+            last_change: None,
         }
     }
 
@@ -410,6 +413,11 @@ impl WordLink {
             }
             _ => None,
         }
+    }
+
+    /// The cycle of the last word completion processed.
+    pub fn last_change(&self) -> Option<Cycle> {
+        self.last_change
     }
 
     /// Whether `end` owns the token in the processed state.

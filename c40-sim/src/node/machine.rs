@@ -16,6 +16,7 @@ use crate::time::Cycle;
 use c40::cost::Overhead;
 use c40::machine::Handler;
 use c40::memmap::{Addr, MapError, LOCAL_SRAM_BASE};
+use c40::periph::commport::PortReg;
 use c40::periph::PeripheralReg;
 use c40::regs::{Die, Iie, Iif, Interrupt, St};
 use c40::Machine;
@@ -55,6 +56,9 @@ pub struct SimMachine<'y> {
     now: Cycle,
     /// The node may run until its clock passes this.
     limit: Cycle,
+    /// The limit less the quantum: up to here the node is in exact order with the rest.
+    exact_until: Cycle,
+    quantum: Cycle,
     /// The next clock value at which the slow path must run.
     next_sync: Cycle,
     /// Cost of a local SRAM access (1 + wait states).
@@ -77,13 +81,18 @@ impl<'y> SimMachine<'y> {
         yielder: &'y Yielder<Resume, Yield>,
         first: Resume,
     ) -> SimMachine<'y> {
-        let cycle_limit = world.borrow().cfg.cycle_limit;
+        let (cycle_limit, quantum) = {
+            let w = world.borrow();
+            (w.cfg.cycle_limit, w.cfg.quantum)
+        };
         let sram_cost = 1 + core.memory.map().local_sram_wait as Cycle;
         let mut m = SimMachine {
             id,
             core,
             now: 0,
             limit: 0,
+            exact_until: 0,
+            quantum,
             next_sync: 0,
             sram_cost,
             cycle_limit,
@@ -98,6 +107,7 @@ impl<'y> SimMachine<'y> {
                 m.now = now;
                 m.last_call = now;
                 m.limit = limit;
+                m.exact_until = limit.saturating_sub(quantum);
             }
             Resume::Shutdown => m.shutdown(),
         }
@@ -203,18 +213,98 @@ impl<'y> SimMachine<'y> {
 
     /// Works out when the slow path must next run.
     fn plan_sync(&mut self) {
+        self.cap_limit();
         let mut t = self
             .limit
             .saturating_add(1)
             .min(self.cycle_limit.saturating_add(1));
         if self.core.regs.st.gie() {
             t = t.min(self.core.next_timer_interrupt());
+            t = t.min(self.next_port_level_change());
         }
         self.next_sync = t;
     }
 
+    /// IIE bits 1–24: the four comm-port events of port `port` (ICFULL, ICRDY, OCRDY,
+    /// OCEMPTY in bits 0–3 of the result).
+    fn port_irq_bits(&self, port: u8) -> u32 {
+        (self.core.regs.iie.0 >> (1 + 4 * port as u32)) & 0xF
+    }
+
+    /// The earliest known time an enabled comm-port level may turn on. Conservative: a
+    /// sync that finds nothing costs only host time.
+    fn next_port_level_change(&mut self) -> Cycle {
+        if self.core.regs.iie.0 & 0x01FF_FFFE == 0 {
+            return crate::time::NEVER;
+        }
+        let mut t = crate::time::NEVER;
+        let mut w = self.world.borrow_mut();
+        for port in 0..6u8 {
+            let bits = self.port_irq_bits(port);
+            if bits & 0b0011 != 0 {
+                if let Some(at) = w.port_ready_at(self.id, port, true) {
+                    t = t.min(at);
+                }
+            }
+            if bits & 0b1100 != 0 {
+                if let Some(at) = w.port_ready_at(self.id, port, false) {
+                    t = t.min(at);
+                }
+            }
+        }
+        t.max(self.now)
+    }
+
+    /// The highest-priority enabled comm-port level that is on now, if it beats `best`.
+    fn pending_port_level(&mut self, best: Option<Interrupt>) -> Option<Interrupt> {
+        if self.core.regs.iie.0 & 0x01FF_FFFE == 0 {
+            return best;
+        }
+        let mut best = best;
+        for port in 0..6u8 {
+            let bits = self.port_irq_bits(port);
+            if bits == 0 {
+                continue;
+            }
+            // Ports' vectors rise with the port number: stop once they cannot win.
+            if best.is_some_and(|b| b.vector() < Interrupt::IcFull(port).vector()) {
+                break;
+            }
+            let v = self.world.borrow_mut().port_view(self.id, port, self.now);
+            let full = crate::commport::FIFO_WORDS;
+            let levels = [
+                (Interrupt::IcFull(port), v.input >= full),
+                (Interrupt::IcRdy(port), v.input > 0),
+                (Interrupt::OcRdy(port), v.output < full),
+                (Interrupt::OcEmpty(port), v.output == 0),
+            ];
+            for (i, (irq, on)) in levels.into_iter().enumerate() {
+                if bits & (1 << i) != 0 && on {
+                    if best.is_none_or(|b| irq.vector() < b.vector()) {
+                        best = Some(irq);
+                    }
+                    break;
+                }
+            }
+        }
+        best
+    }
+
+    /// Lowers the limit after this node's own action scheduled an event (a link step):
+    /// the scheduler must get control back in time to process it, or a node waiting on
+    /// that link would never be woken while this one runs on.
+    fn cap_limit(&mut self) {
+        let next_event = self.world.borrow().events.peek_time();
+        let cap = next_event.saturating_sub(1).saturating_add(self.quantum);
+        if cap < self.limit {
+            self.limit = cap;
+            self.exact_until = self.exact_until.min(next_event.saturating_sub(1));
+        }
+    }
+
     /// Forces the slow path at the next call (after a control-register change).
     fn resync_soon(&mut self) {
+        self.cap_limit();
         self.next_sync = 0;
     }
 
@@ -244,13 +334,23 @@ impl<'y> SimMachine<'y> {
                 }
                 self.last_call = self.now;
                 self.limit = limit;
+                self.exact_until = limit.saturating_sub(self.quantum);
+                // Other nodes ran: what the ports show may have changed.
+                self.next_sync = 0;
             }
             Resume::Shutdown => self.shutdown(),
         }
     }
 
     /// Waits until `deadline` or a wake-up; returns with the clock at the wake time.
-    fn wait(&mut self, deadline: Cycle, reason: WaitReason, on_input: u8, on_output: u8) {
+    fn wait(
+        &mut self,
+        deadline: Cycle,
+        reason: WaitReason,
+        on_input: u8,
+        on_output: u8,
+        on_change: u8,
+    ) {
         {
             let mut w = self.world.borrow_mut();
             let wait = Wait {
@@ -259,6 +359,7 @@ impl<'y> SimMachine<'y> {
                 reason,
                 on_input,
                 on_output,
+                on_change,
                 token: 0,
             };
             w.begin_wait(self.id, self.now, wait);
@@ -306,10 +407,11 @@ impl<'y> SimMachine<'y> {
 
     // ---- interrupts ---------------------------------------------------------------
 
-    fn pending_interrupt(&self) -> Option<Interrupt> {
-        // Level sources (comm ports) join here when the ports are modelled; the latched
-        // ones are in IIF.
-        self.core.pending_latched()
+    /// The highest-priority pending enabled interrupt: latched flags in IIF, and the
+    /// comm-port levels (which have no flags; facts §2.1).
+    fn pending_interrupt(&mut self) -> Option<Interrupt> {
+        let latched = self.core.pending_latched();
+        self.pending_port_level(latched)
     }
 
     fn take_interrupts(&mut self) {
@@ -465,11 +567,15 @@ impl<'y> SimMachine<'y> {
                 self.core.advance_timers(self.now);
                 self.core.timers[n as usize].read(reg, self.now)
             }
-            Some(PeripheralReg::CommPort(..)) | Some(PeripheralReg::Dma(..)) | None => self
-                .fault_here(Fault::NoRegister {
-                    access: Access::Read,
-                    addr,
-                }),
+            Some(PeripheralReg::CommPort(port, reg)) => match reg {
+                PortReg::InputFifo => self.port_read(port),
+                PortReg::Cpcr => self.port_cpcr(port),
+                PortReg::OutputFifo => 0, // write-only: reads as 0
+            },
+            Some(PeripheralReg::Dma(..)) | None => self.fault_here(Fault::NoRegister {
+                access: Access::Read,
+                addr,
+            }),
         }
     }
 
@@ -482,12 +588,73 @@ impl<'y> SimMachine<'y> {
                 self.core.timers[n as usize].write(reg, value, self.now);
                 self.resync_soon();
             }
-            Some(PeripheralReg::CommPort(..)) | Some(PeripheralReg::Dma(..)) | None => self
-                .fault_here(Fault::NoRegister {
-                    access: Access::Write,
-                    addr,
-                }),
+            Some(PeripheralReg::CommPort(port, reg)) => match reg {
+                PortReg::OutputFifo => self.port_write(port, value),
+                PortReg::Cpcr => {
+                    use c40::periph::commport::cpcr;
+                    let (ich, och) = (value & cpcr::ICH != 0, value & cpcr::OCH != 0);
+                    self.world
+                        .borrow_mut()
+                        .port_halt(self.id, port, self.now, ich, och);
+                    self.resync_soon();
+                }
+                PortReg::InputFifo => {} // read-only: writes are ignored
+            },
+            Some(PeripheralReg::Dma(..)) | None => self.fault_here(Fault::NoRegister {
+                access: Access::Write,
+                addr,
+            }),
         }
+    }
+
+    // ---- comm ports ---------------------------------------------------------------
+
+    /// Reads a port's input FIFO; an empty FIFO stalls the access until a word arrives
+    /// (facts §2.1 "Blocking"). A stalled processor takes no interrupts.
+    fn port_read(&mut self, port: u8) -> u32 {
+        loop {
+            let got = self
+                .world
+                .borrow_mut()
+                .port_try_read(self.id, port, self.now);
+            if let Some(v) = got {
+                self.resync_soon();
+                return v;
+            }
+            let deadline = self.world.borrow_mut().port_ready_at(self.id, port, true);
+            let deadline = deadline.unwrap_or(crate::time::NEVER).max(self.now);
+            self.wait(deadline, WaitReason::InputFifo { port }, 1 << port, 0, 0);
+        }
+    }
+
+    /// Writes a port's output FIFO; a full FIFO stalls the access until there is room.
+    fn port_write(&mut self, port: u8, value: u32) {
+        loop {
+            let done = self
+                .world
+                .borrow_mut()
+                .port_try_write(self.id, port, self.now, value);
+            if done {
+                self.resync_soon();
+                return;
+            }
+            let deadline = self.world.borrow_mut().port_ready_at(self.id, port, false);
+            let deadline = deadline.unwrap_or(crate::time::NEVER).max(self.now);
+            self.wait(deadline, WaitReason::OutputFifo { port }, 0, 1 << port, 0);
+        }
+    }
+
+    /// Reads CPCR. The token bit changes a handover time after the grant, which can be
+    /// sooner than the one-word lookahead of the link, so the read first waits until the
+    /// rest of the machine has caught up with this node's clock (exact at any quantum).
+    fn port_cpcr(&mut self, port: u8) -> u32 {
+        while self.now > self.exact_until {
+            self.suspend();
+        }
+        self.world
+            .borrow_mut()
+            .port_view(self.id, port, self.now)
+            .cpcr()
     }
 
     fn set_vector_table(&mut self, register: &'static str, value: u32) {
@@ -628,12 +795,28 @@ impl Machine for SimMachine<'_> {
                 self.take(irq);
                 break;
             }
-            let deadline = self.core.next_timer_interrupt();
+            let deadline = self
+                .core
+                .next_timer_interrupt()
+                .min(self.next_port_level_change());
+            let (mut on_input, mut on_output, mut on_change) = (0u8, 0u8, 0u8);
+            for port in 0..6u8 {
+                let bits = self.port_irq_bits(port);
+                if bits & 0b0010 != 0 {
+                    on_input |= 1 << port;
+                }
+                if bits & 0b0100 != 0 {
+                    on_output |= 1 << port;
+                }
+                if bits & 0b1001 != 0 {
+                    on_change |= 1 << port;
+                }
+            }
             let reason = WaitReason::Idle {
                 enabled: self.core.enabled_sources(),
                 gie: true,
             };
-            self.wait(deadline, reason, 0, 0);
+            self.wait(deadline, reason, on_input, on_output, on_change);
         }
         self.plan_sync();
         self.leave();

@@ -1,0 +1,277 @@
+//! The links of a network as the scheduler holds them: which node port or device sits at
+//! each end, lazy processing under the scheduler's ordering rules, and wake-ups.
+//!
+//! A link may be processed through cycle `c` only when neither end can still act at
+//! `c` or earlier. The scheduler knows how far each participant has got:
+//! * a runnable node at clock `t` will not act before `t`;
+//! * a waiting node, a device and anything woken by an event will not act before the
+//!   earliest pending activity of the machine (the earliest runnable clock or event);
+//! * a finished node or an absent end never acts.
+//!
+//! Links are processed by [`Event::LinkStep`](crate::sched::Event) events when the
+//! scheduler reaches them, and on demand when a running node looks at its port.
+
+use crate::commport::word::WordLink;
+use crate::commport::{End, LinkEvent, LinkTiming, PortView};
+use crate::error::NodeId;
+use crate::sched::{Event, Status, World};
+use crate::time::{Cycle, NEVER};
+
+/// What is attached to one end of a link.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Attach {
+    /// A node's comm port.
+    Node {
+        /// The node.
+        node: NodeId,
+        /// Its port, 0–5.
+        port: u8,
+    },
+    /// A device (the PC's interface card).
+    Device(usize),
+    /// Nothing: the port is not connected.
+    Absent,
+}
+
+/// One link and its bookkeeping.
+#[derive(Debug)]
+pub(crate) struct LinkSlot {
+    pub link: WordLink,
+    pub ends: [Attach; 2],
+    /// Time of the pending LinkStep event, or NEVER.
+    pub scheduled: Cycle,
+    /// Events of the link not yet handed to the trace.
+    pub traced: usize,
+}
+
+impl World {
+    /// Adds a link and returns its index.
+    pub(crate) fn add_link(&mut self, timing: LinkTiming, a: Attach, b: Attach) -> usize {
+        let mut link = WordLink::new(timing);
+        if a == Attach::Absent {
+            link.set_absent(End::A);
+        }
+        if b == Attach::Absent {
+            link.set_absent(End::B);
+        }
+        let id = self.links.len();
+        for (end, at) in [(End::A, a), (End::B, b)] {
+            if let Attach::Node { node, port } = at {
+                if self.ports.len() <= node {
+                    self.ports.resize(node + 1, [None; 6]);
+                }
+                self.ports[node][port as usize] = Some((id, end));
+            }
+        }
+        self.links.push(LinkSlot { link, ends: [a, b], scheduled: NEVER, traced: 0 });
+        id
+    }
+
+    /// The link and end behind a node's port, creating an unconnected one on first use
+    /// (ports 0–2 own the token at reset, so the node is end A there).
+    pub(crate) fn port_link(&mut self, node: NodeId, port: u8) -> (usize, End) {
+        if let Some(Some(le)) = self.ports.get(node).map(|p| p[port as usize]) {
+            return le;
+        }
+        let timing = self.link_timing;
+        let me = Attach::Node { node, port };
+        if port < 3 {
+            (self.add_link(timing, me, Attach::Absent), End::A)
+        } else {
+            (self.add_link(timing, Attach::Absent, me), End::B)
+        }
+    }
+
+    /// The earliest time anything other than `observer` can next act: the earliest clock
+    /// of a runnable node and the earliest pending event.
+    pub(crate) fn activity_min(&self, observer: Option<NodeId>) -> Cycle {
+        let mut h = self.events.peek_time();
+        for (j, s) in self.slots.iter().enumerate() {
+            if Some(j) != observer && matches!(s.status, Status::Runnable) {
+                h = h.min(s.time);
+            }
+        }
+        h
+    }
+
+    /// The earliest cycle at which the participant at `at` can still act.
+    fn participant_horizon(&self, at: Attach, observer: Option<NodeId>) -> Cycle {
+        match at {
+            Attach::Absent => NEVER,
+            Attach::Node { node, .. } => match self.slots.get(node).map(|s| &s.status) {
+                Some(Status::Runnable) | Some(Status::Running) => self.slots[node].time,
+                Some(Status::Waiting(_)) => self.activity_min(observer),
+                Some(Status::Finished) | Some(Status::Stopped) | None => NEVER,
+            },
+            Attach::Device(_) => self.activity_min(observer),
+        }
+    }
+
+    /// Processes link `l` as far as its participants allow, given that `observer` (a
+    /// running node at clock `t`) is one of them or not. Then wakes whoever waits on it
+    /// and re-schedules its next step.
+    pub(crate) fn settle_link(&mut self, l: usize, observer: Option<(NodeId, Cycle)>) {
+        let slot = &self.links[l];
+        let obs = observer.map(|(n, _)| n);
+        let mut limit = NEVER;
+        // A participant that waits may be woken by this very link: process one activity
+        // at a time and stop at the cycle that would wake it, so that it can act right
+        // after (its wake-up comes before the link's next cycle).
+        let mut waiting_ends = Vec::new();
+        for (i, at) in slot.ends.iter().enumerate() {
+            let h = match (*at, observer) {
+                (Attach::Node { node, .. }, Some((n, t))) if node == n => t,
+                _ => self.participant_horizon(*at, obs),
+            };
+            limit = limit.min(h);
+            if let Attach::Node { node, .. } = at {
+                if matches!(self.slots.get(*node).map(|s| &s.status), Some(Status::Waiting(_))) {
+                    waiting_ends.push(if i == 0 { End::A } else { End::B });
+                }
+            }
+        }
+        if limit == 0 {
+            self.after_link_change(l);
+            return;
+        }
+        let mut through = if limit == NEVER { NEVER } else { limit - 1 };
+        if waiting_ends.is_empty() {
+            self.links[l].link.process_through(through);
+        } else {
+            loop {
+                let n = self.links[l].link.next_activity();
+                if n == NEVER || n > through {
+                    if through != NEVER {
+                        self.links[l].link.process_through(through);
+                    }
+                    break;
+                }
+                self.links[l].link.process_through(n);
+                for &end in &waiting_ends {
+                    if let Some(w) = self.wake_time(l, end) {
+                        // The waiter acts at w: nothing at w or later may be processed.
+                        through = through.min(w.saturating_sub(1));
+                    }
+                }
+            }
+        }
+        self.after_link_change(l);
+    }
+
+    /// When the node waiting at `end` of link `l` will be woken by what the link knows.
+    fn wake_time(&self, l: usize, end: End) -> Option<Cycle> {
+        let Attach::Node { node, port } = self.links[l].ends[end.index()] else { return None };
+        let Some(Status::Waiting(w)) = self.slots.get(node).map(|s| &s.status) else { return None };
+        let bit = 1u8 << port;
+        let link = &self.links[l].link;
+        let mut at: Option<Cycle> = None;
+        let mut take = |t: Cycle| at = Some(at.map_or(t, |a: Cycle| a.min(t)));
+        if w.on_input & bit != 0 {
+            if let Some(t) = link.input_ready_at(end) {
+                take(t);
+            }
+        }
+        if w.on_output & bit != 0 {
+            if let Some(t) = link.output_room_at(end) {
+                take(t);
+            }
+        }
+        if w.on_change & bit != 0 {
+            if let Some(t) = link.last_change() {
+                if t >= w.since {
+                    take(t + 1);
+                }
+            }
+        }
+        at.map(|t| t.max(w.since))
+    }
+
+    /// Wakes waiters of link `l` whose condition is now known, and schedules its next step.
+    pub(crate) fn after_link_change(&mut self, l: usize) {
+        for end in [End::A, End::B] {
+            if let Some(at) = self.wake_time(l, end) {
+                if let Attach::Node { node, .. } = self.links[l].ends[end.index()] {
+                    if let Status::Waiting(w) = &self.slots[node].status {
+                        let token = w.token;
+                        self.events.push(at, Event::Wake { node, token });
+                    }
+                }
+            }
+        }
+        // Schedule the step that will process the next interesting cycle `n`: at time
+        // n + 1, when every participant has passed n. Keep an earlier pending step.
+        let next = self.links[l].link.next_activity();
+        if next != NEVER && next + 1 < self.links[l].scheduled {
+            self.links[l].scheduled = next + 1;
+            self.events.push(next + 1, Event::LinkStep { link: l });
+        }
+    }
+
+    /// A LinkStep event at `time`: process the link through `time − 1` (everyone is at
+    /// `time` or waiting), unless the event is stale.
+    pub(crate) fn link_step(&mut self, l: usize, time: Cycle) {
+        if self.links[l].scheduled != time {
+            return;
+        }
+        self.links[l].scheduled = NEVER;
+        self.settle_link(l, None);
+    }
+
+    /// What node `node` sees of its port at clock `t` (processing the link first).
+    pub(crate) fn port_view(&mut self, node: NodeId, port: u8, t: Cycle) -> PortView {
+        let (l, end) = self.port_link(node, port);
+        self.settle_link(l, Some((node, t)));
+        self.links[l].link.view(end, t)
+    }
+
+    /// Takes the next input word of a node's port at `t`, if there is one.
+    pub(crate) fn port_try_read(&mut self, node: NodeId, port: u8, t: Cycle) -> Option<u32> {
+        let (l, end) = self.port_link(node, port);
+        self.settle_link(l, Some((node, t)));
+        let link = &mut self.links[l].link;
+        if link.view(end, t).input == 0 {
+            return None;
+        }
+        let v = link.next_input(end, t);
+        link.submit(end, t, crate::commport::Action::Read);
+        self.after_link_change(l);
+        v
+    }
+
+    /// Pushes a word into a node's output FIFO at `t` if there is room.
+    pub(crate) fn port_try_write(&mut self, node: NodeId, port: u8, t: Cycle, value: u32) -> bool {
+        let (l, end) = self.port_link(node, port);
+        self.settle_link(l, Some((node, t)));
+        let link = &mut self.links[l].link;
+        if link.view(end, t).output >= crate::commport::FIFO_WORDS {
+            return false;
+        }
+        link.submit(end, t, crate::commport::Action::Write(value));
+        self.after_link_change(l);
+        true
+    }
+
+    /// Sets a node port's halt bits at `t`.
+    pub(crate) fn port_halt(&mut self, node: NodeId, port: u8, t: Cycle, input: bool, output: bool) {
+        let (l, end) = self.port_link(node, port);
+        self.settle_link(l, Some((node, t)));
+        self.links[l].link.submit(end, t, crate::commport::Action::Halt { input, output });
+        self.after_link_change(l);
+    }
+
+    /// When a waiting node's port condition will hold, as far as is known now.
+    pub(crate) fn port_ready_at(&mut self, node: NodeId, port: u8, input: bool) -> Option<Cycle> {
+        let (l, end) = self.port_link(node, port);
+        let link = &self.links[l].link;
+        if input {
+            link.input_ready_at(end)
+        } else {
+            link.output_room_at(end)
+        }
+    }
+
+    /// Every link's events so far, for reports (word counts per link and direction).
+    pub(crate) fn link_events(&self) -> impl Iterator<Item = (usize, &LinkEvent)> {
+        self.links.iter().enumerate().flat_map(|(i, s)| s.link.events().iter().map(move |e| (i, e)))
+    }
+}
