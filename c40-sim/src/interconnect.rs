@@ -16,6 +16,7 @@ use crate::commport::{End, LinkEvent, LinkTiming, PortView};
 use crate::error::NodeId;
 use crate::sched::{Event, Status, World};
 use crate::time::{Cycle, NEVER};
+use crate::trace::TraceEvent;
 
 /// What is attached to one end of a link.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -40,8 +41,8 @@ pub(crate) struct LinkSlot {
     pub ends: [Attach; 2],
     /// Time of the pending LinkStep event, or NEVER.
     pub scheduled: Cycle,
-    /// Events of the link not yet handed to the trace.
-    pub traced: usize,
+    /// The link's words and handovers, when the run keeps them.
+    pub retained: Vec<LinkEvent>,
 }
 
 impl World {
@@ -63,7 +64,7 @@ impl World {
                 self.ports[node][port as usize] = Some((id, end));
             }
         }
-        self.links.push(LinkSlot { link, ends: [a, b], scheduled: NEVER, traced: 0 });
+        self.links.push(LinkSlot { link, ends: [a, b], scheduled: NEVER, retained: Vec::new() });
         id
     }
 
@@ -188,6 +189,23 @@ impl World {
 
     /// Wakes waiters of link `l` whose condition is now known, and schedules its next step.
     pub(crate) fn after_link_change(&mut self, l: usize) {
+        // Hand the link's new words and handovers to the trace and the report.
+        if !self.links[l].link.events().is_empty() {
+            let keep = self.cfg.keep_link_events;
+            let slot = &mut self.links[l];
+            let new: Vec<LinkEvent> = slot.link.drain_events().collect();
+            if let Some(t) = self.trace.as_mut() {
+                for e in &new {
+                    t.event(&match *e {
+                        LinkEvent::Word(word) => TraceEvent::Word { link: l, word },
+                        LinkEvent::Handover(handover) => TraceEvent::Handover { link: l, handover },
+                    });
+                }
+            }
+            if keep {
+                self.links[l].retained.extend(new);
+            }
+        }
         for end in [End::A, End::B] {
             if let Some(at) = self.wake_time(l, end) {
                 if let Attach::Node { node, .. } = self.links[l].ends[end.index()] {
@@ -234,6 +252,7 @@ impl World {
         }
         let v = link.next_input(end, t);
         link.submit(end, t, crate::commport::Action::Read);
+        self.trace(TraceEvent::LinkAction { link: l, end, cycle: t, action: crate::commport::Action::Read });
         self.after_link_change(l);
         v
     }
@@ -247,6 +266,7 @@ impl World {
             return false;
         }
         link.submit(end, t, crate::commport::Action::Write(value));
+        self.trace(TraceEvent::LinkAction { link: l, end, cycle: t, action: crate::commport::Action::Write(value) });
         self.after_link_change(l);
         true
     }
@@ -255,7 +275,9 @@ impl World {
     pub(crate) fn port_halt(&mut self, node: NodeId, port: u8, t: Cycle, input: bool, output: bool) {
         let (l, end) = self.port_link(node, port);
         self.settle_link(l, Some((node, t)));
-        self.links[l].link.submit(end, t, crate::commport::Action::Halt { input, output });
+        let action = crate::commport::Action::Halt { input, output };
+        self.links[l].link.submit(end, t, action);
+        self.trace(TraceEvent::LinkAction { link: l, end, cycle: t, action });
         self.after_link_change(l);
     }
 
@@ -268,10 +290,5 @@ impl World {
         } else {
             link.output_room_at(end)
         }
-    }
-
-    /// Every link's events so far, for reports (word counts per link and direction).
-    pub(crate) fn link_events(&self) -> impl Iterator<Item = (usize, &LinkEvent)> {
-        self.links.iter().enumerate().flat_map(|(i, s)| s.link.events().iter().map(move |e| (i, e)))
     }
 }

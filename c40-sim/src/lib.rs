@@ -41,6 +41,7 @@ pub mod network;
 pub mod node;
 pub mod sched;
 pub mod time;
+pub mod trace;
 pub mod topology;
 
 pub use error::{Fault, NodeId, SimError, WaitReason};

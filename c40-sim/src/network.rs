@@ -213,10 +213,29 @@ impl Network {
         id
     }
 
+    /// Streams the run's trace to `sink`, with `header` describing the run (its links
+    /// are filled in when the run starts).
+    pub fn set_trace(&mut self, sink: Box<dyn crate::trace::TraceSink>, header: crate::trace::TraceHeader) {
+        let mut w = self.world.borrow_mut();
+        w.trace = Some(sink);
+        w.trace_header = Some(header);
+    }
+
     /// Runs until every node's firmware has returned, or an error stops the run.
     pub fn run(mut self) -> RunOutcome {
+        {
+            let mut w = self.world.borrow_mut();
+            if let Some(mut header) = w.trace_header.take() {
+                header.nodes = w.slots.len();
+                header.links = w.links.iter().map(|s| s.ends).collect();
+                if let Some(t) = w.trace.as_mut() {
+                    t.begin(&header);
+                }
+            }
+        }
         let result = self.run_loop();
-        self.shutdown(result)
+        let out = self.shutdown(result);
+        out
     }
 
     fn run_loop(&mut self) -> Result<(), SimError> {
@@ -341,15 +360,18 @@ impl Network {
                 core,
             });
         }
+        if let Some(t) = w.trace.as_mut() {
+            t.finish();
+        }
         let log = std::mem::take(&mut w.log);
         let global = w.global.take();
         let links = w
             .links
             .iter_mut()
-            .map(|s| LinkReport {
-                ends: s.ends,
-                events: s.link.drain_events().collect(),
-                late_actions: s.link.late_actions(),
+            .map(|s| {
+                let mut events = std::mem::take(&mut s.retained);
+                events.extend(s.link.drain_events());
+                LinkReport { ends: s.ends, events, late_actions: s.link.late_actions() }
             })
             .collect();
         RunOutcome {

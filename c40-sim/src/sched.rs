@@ -34,6 +34,9 @@ pub struct SimConfig {
     pub stack_bytes: usize,
     /// Whether to keep the scheduler's decision log (for determinism tests).
     pub keep_log: bool,
+    /// Whether to keep every link's words and handovers in memory for the
+    /// [`RunOutcome`](crate::RunOutcome). Long runs turn this off and stream a trace.
+    pub keep_link_events: bool,
 }
 
 /// One comm-port word time at the peak rate: 5 H1 cycles (20 MB/s at 25 MHz H1; facts
@@ -47,6 +50,7 @@ impl Default for SimConfig {
             cycle_limit: 250_000_000_000, // 10 000 emulated seconds
             stack_bytes: 1 << 20,
             keep_log: false,
+            keep_link_events: true,
         }
     }
 }
@@ -70,6 +74,11 @@ impl SimConfig {
     /// A copy that keeps the decision log.
     pub fn with_log(mut self) -> SimConfig {
         self.keep_log = true;
+        self
+    }
+    /// A copy that does not keep link events in memory.
+    pub fn without_link_events(mut self) -> SimConfig {
+        self.keep_link_events = false;
         self
     }
     /// A copy with another runaway limit.
@@ -193,7 +202,6 @@ pub enum LogEntry {
 
 /// Everything nodes share. Owned by the scheduler; a running node borrows it only inside
 /// a machine call and never across a suspension.
-#[derive(Debug)]
 pub(crate) struct World {
     pub cfg: SimConfig,
     pub slots: Vec<Slot>,
@@ -208,6 +216,10 @@ pub(crate) struct World {
     pub ports: Vec<[Option<(usize, crate::commport::End)>; 6]>,
     /// Timing of links created for unconnected ports.
     pub link_timing: crate::commport::LinkTiming,
+    /// Where trace events go, if anywhere.
+    pub trace: Option<Box<dyn crate::trace::TraceSink>>,
+    /// The trace header, until the run starts.
+    pub trace_header: Option<crate::trace::TraceHeader>,
     next_token: u64,
 }
 
@@ -223,6 +235,8 @@ impl World {
             links: Vec::new(),
             ports: Vec::new(),
             link_timing: crate::commport::LinkTiming::default(),
+            trace: None,
+            trace_header: None,
             next_token: 0,
         }
     }
@@ -232,6 +246,14 @@ impl World {
             self.finals.resize_with(node + 1, || None);
         }
         self.finals[node] = Some((core, time));
+    }
+
+    /// Sends an event to the trace, if there is one.
+    #[inline]
+    pub fn trace(&mut self, e: crate::trace::TraceEvent) {
+        if let Some(t) = self.trace.as_mut() {
+            t.event(&e);
+        }
     }
 
     pub fn token(&mut self) -> u64 {
@@ -303,5 +325,15 @@ impl World {
                 self.log(LogEntry::Wake { node, time: t });
             }
         }
+    }
+}
+
+impl std::fmt::Debug for World {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("World")
+            .field("slots", &self.slots)
+            .field("links", &self.links.len())
+            .field("traced", &self.trace.is_some())
+            .finish_non_exhaustive()
     }
 }

@@ -12,6 +12,7 @@ use crate::error::{Access, Fault, NodeId, SimError, WaitReason};
 use crate::memory::Place;
 use crate::meter::take_pending;
 use crate::sched::{LogEntry, Status, Wait, World};
+use crate::trace::{TraceEvent, WaitKind};
 use crate::time::Cycle;
 use c40::cost::Overhead;
 use c40::machine::Handler;
@@ -149,6 +150,7 @@ impl<'y> SimMachine<'y> {
         let mut w = self.world.borrow_mut();
         w.slots[self.id].time = self.now;
         w.slots[self.id].status = Status::Finished;
+        w.trace(TraceEvent::Finished { node: self.id, cycle: self.now });
         drop(w);
         std::mem::take(&mut self.core)
     }
@@ -351,6 +353,12 @@ impl<'y> SimMachine<'y> {
         on_output: u8,
         on_change: u8,
     ) {
+        let kind = match reason {
+            WaitReason::InputFifo { port } => WaitKind::Input(port),
+            WaitReason::OutputFifo { port } => WaitKind::Output(port),
+            _ => WaitKind::Idle,
+        };
+        let since = self.now;
         {
             let mut w = self.world.borrow_mut();
             let wait = Wait {
@@ -372,6 +380,8 @@ impl<'y> SimMachine<'y> {
         self.core.stats.suspensions += 1;
         let r = self.yielder.suspend(Yield::Wait);
         self.resumed(r);
+        let (node, until) = (self.id, self.now);
+        self.world.borrow_mut().trace(TraceEvent::Wait { node, kind, since, until });
     }
 
     /// Stops the run with an error. Does not return.
@@ -445,6 +455,7 @@ impl<'y> SimMachine<'y> {
             });
         }
         self.depth += 1;
+        let start = self.now;
         self.spend(Overhead::InterruptService.cycles() as Cycle);
         let vector_addr = self.core.regs.ivtp.wrapping_add(irq.vector());
         let target = match self.memory_read(vector_addr) {
@@ -467,6 +478,8 @@ impl<'y> SimMachine<'y> {
         handler(self);
         self.drain();
         self.depth -= 1;
+        let (node, vector, end) = (self.id, irq.vector(), self.now);
+        self.world.borrow_mut().trace(TraceEvent::Interrupt { node, vector, start, end });
         // RETI: GIE from PGIE.
         let st = self.core.regs.st;
         self.core.regs.st = st.with(St::GIE, st.pgie());
@@ -848,6 +861,8 @@ impl Machine for SimMachine<'_> {
     fn annotate(&mut self, tag: u32, value: u32) {
         self.drain();
         self.core.annotations.push((self.now, tag, value));
+        let (node, cycle) = (self.id, self.now);
+        self.world.borrow_mut().trace(TraceEvent::Annotation { node, cycle, tag, value });
     }
 }
 
