@@ -310,7 +310,7 @@ impl Machine for FunctionalMachine<'_> {
     }
 }
 
-type FCoroutine = Coroutine<FResume, FYield, NodeCore, DefaultStack>;
+type FCoroutine = Coroutine<FResume, FYield, Box<NodeCore>, DefaultStack>;
 
 /// A network run by the functional backend.
 pub struct FunctionalNetwork {
@@ -375,6 +375,7 @@ impl FunctionalNetwork {
             w.calls.push(0);
         }
         let world = self.world.clone();
+        let core = Box::new(core);
         let slice = self.slice;
         let stack = DefaultStack::new(self.stack_bytes).expect("allocate a coroutine stack");
         let co = Coroutine::with_stack(
@@ -382,7 +383,7 @@ impl FunctionalNetwork {
             move |y: &Yielder<FResume, FYield>, first: FResume| {
                 let mut m = FunctionalMachine {
                     id,
-                    core,
+                    core: *core,
                     calls: 0,
                     slice_left: slice,
                     slice,
@@ -395,7 +396,7 @@ impl FunctionalNetwork {
                 }
                 f(&mut m);
                 m.world.borrow_mut().calls[id] = m.calls;
-                std::mem::take(&mut m.core)
+                Box::new(std::mem::take(&mut m.core))
             },
         );
         self.coroutines.push(Some(co));
@@ -452,7 +453,7 @@ impl FunctionalNetwork {
                     }
                     Ok(CoroutineResult::Yield(FYield::Stop(e))) => return Err(*e),
                     Ok(CoroutineResult::Return(core)) => {
-                        self.world.borrow_mut().finals[id] = Some(core);
+                        self.world.borrow_mut().finals[id] = Some(*core);
                         self.coroutines[id] = None;
                         blocked[id] = None;
                         progressed = true;

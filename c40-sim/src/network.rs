@@ -43,7 +43,7 @@ pub trait Program: 'static {
     fn run<M: Machine>(self, m: &mut M);
 }
 
-type NodeCoroutine = Coroutine<Resume, Yield, NodeCore, DefaultStack>;
+type NodeCoroutine = Coroutine<Resume, Yield, Box<NodeCore>, DefaultStack>;
 
 /// A network of nodes ready to run.
 pub struct Network {
@@ -191,12 +191,14 @@ impl Network {
             status: Status::Runnable,
         });
         let world = self.world.clone();
+        // The closure is moved onto the coroutine stack, which takes at most 1 KB: box the core.
+        let core = Box::new(core);
         // A stack the host cannot allocate is a host problem, not an emulated one.
         let stack = DefaultStack::new(self.stack_bytes).expect("allocate a coroutine stack");
         let co = Coroutine::with_stack(
             stack,
             move |y: &corosensei::Yielder<Resume, Yield>, first| {
-                let mut m = SimMachine::new(id, core, world, y, first);
+                let mut m = SimMachine::new(id, *core, world, y, first);
                 if let Err(payload) = catch_unwind(AssertUnwindSafe(|| f(&mut m))) {
                     // A firmware panic: publish the node's clock so the report says when, then
                     // let the panic continue to the scheduler. (The shutdown unwinding passes
@@ -206,7 +208,7 @@ impl Network {
                     }
                     std::panic::resume_unwind(payload);
                 }
-                m.finish()
+                Box::new(m.finish())
             },
         );
         self.coroutines.push(Some(co));
@@ -289,7 +291,7 @@ impl Network {
             Ok(CoroutineResult::Return(core)) => {
                 let mut w = self.world.borrow_mut();
                 let t = w.slots[node].time;
-                w.final_cores_push(node, core, t);
+                w.final_cores_push(node, *core, t);
                 self.coroutines[node] = None;
                 Ok(())
             }

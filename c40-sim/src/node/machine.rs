@@ -13,6 +13,8 @@ use crate::memory::Place;
 use crate::meter::take_pending;
 use crate::sched::{LogEntry, Status, Wait, World};
 use crate::trace::{TraceEvent, WaitKind};
+use super::dma::{DmaBus, DmaNote};
+use crate::memory::NodeMemory;
 use crate::time::Cycle;
 use c40::cost::Overhead;
 use c40::machine::Handler;
@@ -206,6 +208,7 @@ impl<'y> SimMachine<'y> {
             self.stop(err);
         }
         self.core.advance_timers(self.now);
+        self.advance_dma();
         self.take_interrupts();
         if self.now > self.limit {
             self.suspend();
@@ -224,7 +227,50 @@ impl<'y> SimMachine<'y> {
             t = t.min(self.core.next_timer_interrupt());
             t = t.min(self.next_port_level_change());
         }
+        if self.core.dma.active() {
+            t = t.min(self.dma_next_action());
+        }
         self.next_sync = t;
+    }
+
+    // ---- DMA ----------------------------------------------------------------------
+
+    /// Runs the DMA coprocessor up to the node's clock, then handles what it reported.
+    fn advance_dma(&mut self) {
+        if !self.core.dma.active() {
+            return;
+        }
+        let die = self.core.regs.die;
+        let peripheral_wait = self.core.memory.map().peripheral_wait as Cycle;
+        let mut bus = NodeBus { id: self.id, memory: &mut self.core.memory, world: &self.world, peripheral_wait };
+        let r = self.core.dma.advance(self.now, die, &mut bus);
+        self.dma_notes();
+        if let Err(fault) = r {
+            self.fault_here(fault);
+        }
+    }
+
+    fn dma_next_action(&mut self) -> Cycle {
+        let peripheral_wait = self.core.memory.map().peripheral_wait as Cycle;
+        let mut bus = NodeBus { id: self.id, memory: &mut self.core.memory, world: &self.world, peripheral_wait };
+        self.core.dma.next_action(&mut bus).max(self.now)
+    }
+
+    fn dma_notes(&mut self) {
+        if self.core.dma.notes.is_empty() {
+            return;
+        }
+        let notes = std::mem::take(&mut self.core.dma.notes);
+        for note in notes {
+            match note {
+                DmaNote::Tcint(n) => self.core.regs.iif.0 |= Iif::dmaint_flag(n),
+                DmaNote::Busy { channel, start, end } => {
+                    let node = self.id;
+                    self.world.borrow_mut().trace(TraceEvent::DmaBusy { node, channel, start, end });
+                }
+            }
+        }
+        self.resync_soon();
     }
 
     /// IIE bits 1–24: the four comm-port events of port `port` (ICFULL, ICRDY, OCRDY,
@@ -585,7 +631,11 @@ impl<'y> SimMachine<'y> {
                 PortReg::Cpcr => self.port_cpcr(port),
                 PortReg::OutputFifo => 0, // write-only: reads as 0
             },
-            Some(PeripheralReg::Dma(..)) | None => self.fault_here(Fault::NoRegister {
+            Some(PeripheralReg::Dma(n, reg)) => {
+                self.advance_dma();
+                self.core.dma.read_reg(n, reg)
+            }
+            None => self.fault_here(Fault::NoRegister {
                 access: Access::Read,
                 addr,
             }),
@@ -613,7 +663,14 @@ impl<'y> SimMachine<'y> {
                 }
                 PortReg::InputFifo => {} // read-only: writes are ignored
             },
-            Some(PeripheralReg::Dma(..)) | None => self.fault_here(Fault::NoRegister {
+            Some(PeripheralReg::Dma(n, reg)) => {
+                self.advance_dma();
+                if let Err(fault) = self.core.dma.write_reg(n, reg, value, self.now) {
+                    self.fault_here(fault);
+                }
+                self.resync_soon();
+            }
+            None => self.fault_here(Fault::NoRegister {
                 access: Access::Write,
                 addr,
             }),
@@ -626,6 +683,7 @@ impl<'y> SimMachine<'y> {
     /// (facts §2.1 "Blocking"). A stalled processor takes no interrupts.
     fn port_read(&mut self, port: u8) -> u32 {
         loop {
+            self.advance_dma();
             let got = self
                 .world
                 .borrow_mut()
@@ -635,14 +693,16 @@ impl<'y> SimMachine<'y> {
                 return v;
             }
             let deadline = self.world.borrow_mut().port_ready_at(self.id, port, true);
-            let deadline = deadline.unwrap_or(crate::time::NEVER).max(self.now);
-            self.wait(deadline, WaitReason::InputFifo { port }, 1 << port, 0, 0);
+            let deadline = self.with_dma_deadline(deadline.unwrap_or(crate::time::NEVER)).max(self.now);
+            let (dma_in, dma_out) = self.core.dma.stalled_ports();
+            self.wait(deadline, WaitReason::InputFifo { port }, (1 << port) | dma_in, dma_out, 0);
         }
     }
 
     /// Writes a port's output FIFO; a full FIFO stalls the access until there is room.
     fn port_write(&mut self, port: u8, value: u32) {
         loop {
+            self.advance_dma();
             let done = self
                 .world
                 .borrow_mut()
@@ -652,8 +712,18 @@ impl<'y> SimMachine<'y> {
                 return;
             }
             let deadline = self.world.borrow_mut().port_ready_at(self.id, port, false);
-            let deadline = deadline.unwrap_or(crate::time::NEVER).max(self.now);
-            self.wait(deadline, WaitReason::OutputFifo { port }, 0, 1 << port, 0);
+            let deadline = self.with_dma_deadline(deadline.unwrap_or(crate::time::NEVER)).max(self.now);
+            let (dma_in, dma_out) = self.core.dma.stalled_ports();
+            self.wait(deadline, WaitReason::OutputFifo { port }, dma_in, (1 << port) | dma_out, 0);
+        }
+    }
+
+    /// A wait deadline that also wakes the node for its DMA coprocessor's next access.
+    fn with_dma_deadline(&mut self, deadline: Cycle) -> Cycle {
+        if self.core.dma.active() {
+            deadline.min(self.dma_next_action())
+        } else {
+            deadline
         }
     }
 
@@ -804,14 +874,18 @@ impl Machine for SimMachine<'_> {
         self.core.regs.st = st.with(St::GIE, true);
         loop {
             self.core.advance_timers(self.now);
+            self.advance_dma();
             if let Some(irq) = self.pending_interrupt() {
                 self.take(irq);
                 break;
             }
-            let deadline = self
+            let mut deadline = self
                 .core
                 .next_timer_interrupt()
                 .min(self.next_port_level_change());
+            if self.core.dma.active() {
+                deadline = deadline.min(self.dma_next_action());
+            }
             let (mut on_input, mut on_output, mut on_change) = (0u8, 0u8, 0u8);
             for port in 0..6u8 {
                 let bits = self.port_irq_bits(port);
@@ -825,11 +899,12 @@ impl Machine for SimMachine<'_> {
                     on_change |= 1 << port;
                 }
             }
+            let (dma_in, dma_out) = self.core.dma.stalled_ports();
             let reason = WaitReason::Idle {
                 enabled: self.core.enabled_sources(),
                 gie: true,
             };
-            self.wait(deadline, reason, on_input, on_output, on_change);
+            self.wait(deadline, reason, on_input | dma_in, on_output | dma_out, on_change);
         }
         self.plan_sync();
         self.leave();
@@ -876,5 +951,71 @@ impl Default for NodeCore {
             ..c40::memmap::MemoryMap::PPDS
         };
         NodeCore::new(empty)
+    }
+}
+
+/// The node as its DMA coprocessor sees it: memory and comm-port FIFOs at a cycle.
+struct NodeBus<'a> {
+    id: NodeId,
+    memory: &'a mut NodeMemory,
+    world: &'a RefCell<World>,
+    peripheral_wait: Cycle,
+}
+
+impl DmaBus for NodeBus<'_> {
+    fn read(&mut self, addr: u32, t: Cycle) -> Result<Option<(u32, Cycle)>, Fault> {
+        match self.memory.place(addr, false) {
+            Ok(Place::Local { region, index, wait }) => Ok(Some((self.memory.get(region, index), 1 + wait as Cycle))),
+            Ok(Place::Global { index, wait }) => {
+                let mut w = self.world.borrow_mut();
+                let Some(g) = w.global.as_mut() else { return Ok(Some((0, 1))) };
+                let done = g.arbitrate(t, 1 + wait as Cycle);
+                Ok(Some((g.get(index), done - t)))
+            }
+            Ok(Place::Peripheral { addr, .. }) => match c40::periph::commport::decode(addr) {
+                Some((p, PortReg::InputFifo)) => {
+                    let v = self.world.borrow_mut().port_try_read(self.id, p, t);
+                    Ok(v.map(|v| (v, 1 + self.peripheral_wait)))
+                }
+                _ => Err(Fault::Unsupported { what: format!("DMA read of peripheral register {addr:#010x}") }),
+            },
+            Err(error) => Err(Fault::Memory { access: Access::Read, error }),
+        }
+    }
+
+    fn write(&mut self, addr: u32, value: u32, t: Cycle) -> Result<Option<Cycle>, Fault> {
+        match self.memory.place(addr, true) {
+            Ok(Place::Local { region, index, wait }) => {
+                self.memory.set(region, index, value);
+                Ok(Some(1 + wait as Cycle))
+            }
+            Ok(Place::Global { index, wait }) => {
+                let mut w = self.world.borrow_mut();
+                let Some(g) = w.global.as_mut() else { return Ok(Some(1)) };
+                let done = g.arbitrate(t, 1 + wait as Cycle);
+                g.set(index, value);
+                Ok(Some(done - t))
+            }
+            Ok(Place::Peripheral { addr, .. }) => match c40::periph::commport::decode(addr) {
+                Some((p, PortReg::OutputFifo)) => {
+                    let ok = self.world.borrow_mut().port_try_write(self.id, p, t, value);
+                    Ok(ok.then_some(1 + self.peripheral_wait))
+                }
+                _ => Err(Fault::Unsupported { what: format!("DMA write of peripheral register {addr:#010x}") }),
+            },
+            Err(error) => Err(Fault::Memory { access: Access::Write, error }),
+        }
+    }
+
+    fn input_ready(&mut self, p: u8, t: Cycle) -> bool {
+        self.world.borrow_mut().port_view(self.id, p, t).input > 0
+    }
+
+    fn output_room(&mut self, p: u8, t: Cycle) -> bool {
+        self.world.borrow_mut().port_view(self.id, p, t).output < crate::commport::FIFO_WORDS
+    }
+
+    fn ready_at(&mut self, p: u8, input: bool) -> Option<Cycle> {
+        self.world.borrow_mut().port_ready_at(self.id, p, input)
     }
 }

@@ -8,6 +8,7 @@
 //! * the shared [`World`](crate::sched::World) — what other nodes can see (global SRAM,
 //!   comm-port links), borrowed only inside a machine call.
 
+pub mod dma;
 pub mod machine;
 pub mod timer;
 
@@ -56,6 +57,8 @@ pub struct NodeCore {
     pub regs: RegisterFile,
     /// Timers 0 and 1.
     pub timers: [Timer; 2],
+    /// The DMA coprocessor.
+    pub dma: dma::Dma,
     /// GBCR and LBCR, kept as plain storage (their fields are not documented, facts §1.2).
     pub bus_control: [u32; 2],
     /// Code address of handler 0 (see [`DEFAULT_CODE_BASE`]).
@@ -73,6 +76,7 @@ impl NodeCore {
             memory: NodeMemory::new(map),
             regs: RegisterFile::default(),
             timers: [Timer::default(), Timer::default()],
+            dma: dma::Dma::default(),
             bus_control: [0; 2],
             code_base: DEFAULT_CODE_BASE,
             stats: NodeStats::default(),

@@ -1,0 +1,232 @@
+//! The DMA coprocessor through the emulated machine.
+
+use c40::cost::Overhead;
+use c40::memmap::{MemoryMap, LOCAL_SRAM_BASE, RAM0_BASE};
+use c40::periph::commport::{input_fifo, output_fifo};
+use c40::periph::dma::{ctrl, reg, DmaReg};
+use c40::regs::{Die, Iie, Interrupt};
+use c40::Machine;
+use c40_sim::commport::{LinkEvent, LinkTiming};
+use c40_sim::error::Fault;
+use c40_sim::node::NodeCore;
+use c40_sim::{Network, SimConfig, SimError, SimMachine};
+
+fn core() -> NodeCore {
+    NodeCore::new(MemoryMap::PPDS)
+}
+
+const DONE: u32 = LOCAL_SRAM_BASE + 0x700;
+
+fn on_dmaint0(m: &mut SimMachine<'_>) {
+    let t = m.now() as u32;
+    m.write(DONE, t);
+}
+
+/// Facts §3.2 (TI "General-Purpose Applications" note): DMA channel 0 autoinitialises from
+/// comm port 0 — the sender pushes the 7-word register image, then 0x20 data words that the
+/// channel stores in RAM block 0, synchronised on ICRDY0 — and raises DMAINT0 at the end.
+#[test]
+fn the_app_note_autoinit_over_port_0_fills_ram_block_0() {
+    let mut net = Network::new(SimConfig::reference());
+    // Node 0: the sender, on port 3 (no token at reset).
+    net.add_node_with(core(), |m| {
+        let image = [0x00C4_0047, 0x0010_0041, 0, 0x20, RAM0_BASE, 1, 0x0010_0041];
+        for w in image {
+            m.write(output_fifo(3), w);
+        }
+        for i in 0..0x20u32 {
+            m.write(output_fifo(3), 0x5A00 + i);
+        }
+    });
+    // Node 1: the app note's receiver.
+    net.add_node_with(core(), |m| {
+        m.set_ivtp(LOCAL_SRAM_BASE + 0x200);
+        m.install_handler(Interrupt::DmaInt(0).vector(), on_dmaint0);
+        m.write(reg(0, DmaReg::Control), 0x0004_054B);
+        m.write(reg(0, DmaReg::Link), 0x0010_0041);
+        m.write(reg(0, DmaReg::Control), 0x00C4_054B);
+        m.set_die(Die(0x01));
+        m.set_iie(Iie(1 << 25)); // EDMAINT0
+        m.idle();
+        let control = m.read(reg(0, DmaReg::Control));
+        m.write(DONE + 1, control);
+        m.set_iie(Iie(0));
+    });
+    net.connect((1, 0), (0, 3), LinkTiming::default()).unwrap();
+    let out = net.run();
+    out.result.unwrap();
+    let rx = &out.nodes[1].core.memory;
+    for i in 0..0x20u32 {
+        assert_eq!(rx.peek(RAM0_BASE + i), Some(0x5A00 + i), "word {i}");
+    }
+    assert_eq!(rx.peek(RAM0_BASE + 0x20), Some(0), "nothing past the 0x20 words");
+    let control = rx.peek(DONE + 1).unwrap();
+    // Transfer mode 01 stops the channel with START = 10; TCC raised TCINT (cleared by
+    // this very read, which returns it set); STATUS shows the halt.
+    assert_eq!(ctrl::get(control, ctrl::START), ctrl::start::HALT_TRANSFER, "{control:#x}");
+    assert!(control & ctrl::TCINT != 0, "{control:#x}");
+    assert_eq!(ctrl::get(control, ctrl::STATUS), ctrl::start::HALT_TRANSFER);
+    let done = rx.peek(DONE).unwrap() as u64;
+    let last_word = out.links[0]
+        .events
+        .iter()
+        .filter_map(|e| match e {
+            LinkEvent::Word(w) => Some(w.complete),
+            _ => None,
+        })
+        .max()
+        .unwrap();
+    assert_eq!(out.links[0].events.iter().filter(|e| matches!(e, LinkEvent::Word(_))).count(), 39);
+    assert!(done > last_word, "DMAINT0 at {done}, after the last word at {last_word}");
+}
+
+/// Sends `n` words from memory with DMA channel `ch` in split mode on `port`, while the
+/// CPU computes; returns when both are done.
+fn dma_send(m: &mut SimMachine<'_>, port: u8, n: u32, compute: u32) {
+    let src = LOCAL_SRAM_BASE + 0x1000;
+    for i in 0..n {
+        m.write(src + i, 0xC000 + i);
+    }
+    m.write(reg(0, DmaReg::Source), src);
+    m.write(reg(0, DmaReg::SourceIndex), 1);
+    m.write(reg(0, DmaReg::Count), n);
+    let mut c = ctrl::SPLIT_MODE;
+    c = ctrl::set(c, ctrl::COM_PORT, port as u32);
+    c = ctrl::set(c, ctrl::TRANSFER_MODE, 0b01);
+    c = ctrl::set(c, ctrl::START, ctrl::start::RUN);
+    m.write(reg(0, DmaReg::Control), c);
+    for _ in 0..compute {
+        m.charge(Overhead::Bookkeeping);
+    }
+    // Wait for the channel to finish (poll its START field).
+    while ctrl::get(m.read(reg(0, DmaReg::Control)), ctrl::START) == ctrl::start::RUN {
+        m.charge(Overhead::Branch);
+    }
+}
+
+fn dma_receive(m: &mut SimMachine<'_>, port: u8, n: u32, compute: u32) {
+    let dst = LOCAL_SRAM_BASE + 0x2000;
+    m.write(reg(0, DmaReg::Destination), dst);
+    m.write(reg(0, DmaReg::DestinationIndex), 1);
+    m.write(reg(0, DmaReg::AuxCount), n);
+    let mut c = ctrl::SPLIT_MODE;
+    c = ctrl::set(c, ctrl::COM_PORT, port as u32);
+    c = ctrl::set(c, ctrl::AUX_TRANSFER_MODE, 0b01);
+    c = ctrl::set(c, ctrl::AUX_START, ctrl::start::RUN);
+    m.write(reg(0, DmaReg::Control), c);
+    for _ in 0..compute {
+        m.charge(Overhead::Bookkeeping);
+    }
+    while ctrl::get(m.read(reg(0, DmaReg::Control)), ctrl::AUX_START) == ctrl::start::RUN {
+        m.charge(Overhead::Branch);
+    }
+}
+
+fn cpu_send(m: &mut SimMachine<'_>, port: u8, n: u32, compute: u32) {
+    for i in 0..n {
+        m.write(output_fifo(port), 0xC000 + i);
+    }
+    for _ in 0..compute {
+        m.charge(Overhead::Bookkeeping);
+    }
+}
+
+fn cpu_receive(m: &mut SimMachine<'_>, port: u8, n: u32, compute: u32) {
+    for i in 0..n {
+        let v = m.read(input_fifo(port));
+        m.write(LOCAL_SRAM_BASE + 0x2000 + i, v);
+    }
+    for _ in 0..compute {
+        m.charge(Overhead::Bookkeeping);
+    }
+}
+
+#[test]
+fn a_dma_transfer_overlaps_computing() {
+    let n = 200;
+    let compute = 400; // 1200 cycles of CPU work on each side
+    let run = |dma: bool| {
+        let mut net = Network::new(SimConfig::reference());
+        if dma {
+            net.add_node_with(core(), move |m| dma_send(m, 0, n, compute));
+            net.add_node_with(core(), move |m| dma_receive(m, 3, n, compute));
+        } else {
+            net.add_node_with(core(), move |m| cpu_send(m, 0, n, compute));
+            net.add_node_with(core(), move |m| cpu_receive(m, 3, n, compute));
+        }
+        net.connect((0, 0), (1, 3), LinkTiming::default()).unwrap();
+        let out = net.run();
+        out.result.unwrap();
+        for i in 0..n {
+            assert_eq!(out.nodes[1].core.memory.peek(LOCAL_SRAM_BASE + 0x2000 + i), Some(0xC000 + i));
+        }
+        out.nodes.iter().map(|x| x.time).max().unwrap()
+    };
+    let with_cpu = run(false);
+    let with_dma = run(true);
+    // The link needs 5 cycles a word: 1000 cycles for 200 words, whoever feeds it. With the
+    // CPU doing the copying, the 1200-cycle computations come after it: at least
+    // 1000 + 1200. With DMA they run alongside: the sender fills its buffer (200 cycles),
+    // then the transfer and the computing overlap, so the run takes about
+    // 200 + max(1000, 1200) plus set-up and polling.
+    let link = 5 * n as u64;
+    let compute_cycles = 3 * compute as u64;
+    assert!(with_cpu >= link + compute_cycles, "CPU-driven: {with_cpu}");
+    assert!(with_dma <= n as u64 + compute_cycles.max(link) + 50, "DMA {with_dma} should overlap (CPU-driven {with_cpu})");
+    assert!(with_dma >= link, "DMA {with_dma} cannot beat the link time {link}");
+}
+
+#[test]
+fn an_undocumented_die_encoding_is_refused() {
+    let mut net = Network::new(SimConfig::default());
+    net.add_node_with(core(), |m| {
+        m.write(reg(2, DmaReg::Source), LOCAL_SRAM_BASE);
+        m.write(reg(2, DmaReg::Destination), LOCAL_SRAM_BASE + 100);
+        m.write(reg(2, DmaReg::Count), 4);
+        m.set_die(Die(0b010 << 8)); // channel 2 read sync = 2: not documented
+        let c = ctrl::set(ctrl::READ_SYNC, ctrl::START, ctrl::start::RUN);
+        m.write(reg(2, DmaReg::Control), c);
+        m.charge(Overhead::Call);
+        m.charge(Overhead::Call);
+    });
+    match net.run().result.unwrap_err() {
+        SimError::Fault { node: 0, fault: Fault::Unsupported { what }, .. } => {
+            assert!(what.contains("channel 2") && what.contains("encoding 2"), "{what}")
+        }
+        other => panic!("{other}"),
+    }
+}
+
+#[test]
+fn a_memory_to_memory_block_copy_takes_two_accesses_a_word() {
+    let mut net = Network::new(SimConfig::default());
+    net.add_node_with(core(), |m| {
+        for i in 0..10 {
+            m.write(LOCAL_SRAM_BASE + 0x100 + i, i * 3);
+        }
+        m.write(reg(1, DmaReg::Source), LOCAL_SRAM_BASE + 0x100);
+        m.write(reg(1, DmaReg::SourceIndex), 1);
+        m.write(reg(1, DmaReg::Destination), RAM0_BASE);
+        m.write(reg(1, DmaReg::DestinationIndex), 1);
+        m.write(reg(1, DmaReg::Count), 10);
+        let start = m.now();
+        let c = ctrl::set(ctrl::set(0, ctrl::TRANSFER_MODE, 0b01), ctrl::START, ctrl::start::RUN);
+        m.write(reg(1, DmaReg::Control), c);
+        m.write(LOCAL_SRAM_BASE + 0x200, start as u32);
+        while ctrl::get(m.read(reg(1, DmaReg::Control)), ctrl::START) == ctrl::start::RUN {}
+        let end = m.now();
+        m.write(LOCAL_SRAM_BASE + 0x201, end as u32);
+    });
+    let out = net.run();
+    out.result.unwrap();
+    let mem = &out.nodes[0].core.memory;
+    for i in 0..10 {
+        assert_eq!(mem.peek(RAM0_BASE + i), Some(i * 3));
+    }
+    let start = mem.peek(LOCAL_SRAM_BASE + 0x200).unwrap();
+    let end = mem.peek(LOCAL_SRAM_BASE + 0x201).unwrap();
+    // The control write (1 cycle + 1 peripheral wait) takes effect at start + 2; then 10
+    // transfers of a 1-cycle read and a 1-cycle write, the last write at start + 21. The
+    // CPU's poll that sees the channel stopped ends a few cycles later.
+    assert!(end >= start + 21 && end <= start + 30, "start {start} end {end}");
+}
