@@ -1,25 +1,21 @@
 //! The firmware ray tracer (`ppds-raytrace`) against the host's reference renderer
 //! (`ppds_host::reference`), on the project's scenes, with `f64` and the C40's own
-//! arithmetic (`c40::F40`: 40-bit registers, single-precision memory).
+//! arithmetic (`c40::F40`: 40-bit registers, single-precision memory), both metered as
+//! the emulator meters them.
 //!
-//! Both implement `docs/ray-tracer.md` independently; this measures how closely they
-//! agree (PSNR of the 8-bit images) and asserts bounds that were measured and leave a
-//! margin:
+//! Both renderers implement `docs/ray-tracer.md` independently; this measures how
+//! closely they agree (PSNR of the 8-bit images, grey and RGB) and asserts bounds that
+//! were measured (see `F64_MIN_DB`, `C40_MIN_DB`). It also measures the thesis's
+//! `Trace_a_ray` shortcut on a partitioned scene, and shows that SPD balls at size
+//! factor 4 needs more than one node's memory.
 //!
-//! * `f64`: the two compute the same formulas in the same order, so the images are
-//!   identical but for the few pixels where the runtime's single-precision-grade `tan`
-//!   and `pow` (`c40::rts`) shift a value across a rounding boundary: PSNR ≥ 50 dB.
-//! * C40: the scene is stored in single precision and computed in 40-bit registers;
-//!   edges and highlights move by fractions of a pixel: PSNR ≥ 40 dB (the project's
-//!   image-accuracy target).
-//!
-//! Run with `--nocapture` to see the figures and the host time of each render.
+//! Run with `--nocapture` to see the figures, the emulated cycles and the host time.
 
 use c40::cost::Overhead;
 use c40::machine::Handler;
 use c40::memmap::{Addr, LOCAL_SRAM_BASE};
 use c40::regs::{Die, Iie, Iif, St};
-use c40::{Machine, Scalar, F40};
+use c40::{Machine, Meter, Metered, Scalar, F40};
 use ppds_host::image::{Image, PixelFormat as HostFormat};
 use ppds_host::reference;
 use ppds_host::scene::{Scene as HostScene, Shape as HostShape};
@@ -30,12 +26,54 @@ use std::time::Instant;
 const W: u32 = 64;
 const H: u32 = 48;
 
+std::thread_local! {
+    static ARITH: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Charges the C40 arithmetic to a per-thread counter (as `c40_sim::SimMeter` charges
+/// it to the running node).
+#[derive(Clone, Copy, Debug, Default)]
+struct ArithMeter;
+
+impl Meter for ArithMeter {
+    fn charge(cycles: u32) {
+        ARITH.with(|a| a.set(a.get() + cycles as u64));
+    }
+}
+
+fn arith() -> u64 {
+    ARITH.with(|a| a.get())
+}
+
+/// The C40 as the emulator runs it: bit-exact 40-bit arithmetic, every operation
+/// charged.
+type C40 = Metered<F40, ArithMeter>;
+
+/// `f64` arithmetic charged as if the C40 did it (the number-format comparison).
+type F64 = Metered<f64, ArithMeter>;
+
+/// IEEE single precision in registers and memory, charged as the C40.
+type F32 = Metered<f32, ArithMeter>;
+
+/// Emulated cycles of a render.
+#[derive(Clone, Copy, Debug, Default)]
+struct Cycles {
+    /// Arithmetic, charged by the scalar type.
+    arith: u64,
+    /// Memory accesses and control overhead, charged by the machine.
+    other: u64,
+}
+
 /// A node's memory as a flat word array, counting cycles (1 per access plus the
 /// overhead entries). Accesses outside it fail the test.
 struct Flat {
     base: Addr,
     mem: Vec<u32>,
     cycles: u64,
+    /// Memory accesses.
+    accesses: u64,
+    /// Cycles charged per `Overhead` entry (index in `Overhead::ALL`).
+    overhead: Vec<u64>,
 }
 
 impl Flat {
@@ -44,6 +82,8 @@ impl Flat {
             base,
             mem: vec![0; words],
             cycles: 0,
+            accesses: 0,
+            overhead: vec![0; Overhead::ALL.len()],
         }
     }
     fn slot(&self, addr: Addr) -> usize {
@@ -56,15 +96,20 @@ impl Flat {
 impl Machine for Flat {
     fn read(&mut self, addr: Addr) -> u32 {
         self.cycles += 1;
+        self.accesses += 1;
         self.mem[self.slot(addr)]
     }
     fn write(&mut self, addr: Addr, value: u32) {
         self.cycles += 1;
+        self.accesses += 1;
         let i = self.slot(addr);
         self.mem[i] = value;
     }
     fn charge(&mut self, cost: Overhead) {
         self.cycles += cost.cycles() as u64;
+        if let Some(i) = Overhead::ALL.iter().position(|&o| o == cost) {
+            self.overhead[i] += cost.cycles() as u64;
+        }
     }
     fn st(&mut self) -> St {
         St::default()
@@ -109,6 +154,8 @@ struct Loaded {
     scene: rt::Scene,
     hierarchies: Vec<Hierarchy>,
     out: Addr,
+    w: u32,
+    h: u32,
 }
 
 fn shape_size(s: &HostShape) -> rt::ShapeSize {
@@ -122,7 +169,7 @@ fn shape_size(s: &HostShape) -> rt::ShapeSize {
     }
 }
 
-fn load<S: Scalar>(hs: &HostScene, parts: &[Vec<u32>], words: usize) -> Loaded {
+fn load<S: Scalar>(hs: &HostScene, parts: &[Vec<u32>], words: usize, w: u32, h: u32) -> Loaded {
     let mut m = Flat::new(LOCAL_SRAM_BASE, words);
     let mut arena = Arena::new(LOCAL_SRAM_BASE, words as u32);
     let nl = hs.lights.len() as u32;
@@ -138,8 +185,8 @@ fn load<S: Scalar>(hs: &HostScene, parts: &[Vec<u32>], words: usize) -> Loaded {
                 up: v::<S>(cam.up.to_array()),
                 angle: S::from_f64(cam.angle),
             },
-            W,
-            H,
+            w,
+            h,
         )
         .unwrap();
     scene.set_background(&mut m, v::<S>(hs.background.to_array()));
@@ -159,7 +206,7 @@ fn load<S: Scalar>(hs: &HostScene, parts: &[Vec<u32>], words: usize) -> Loaded {
         };
         scene.set_surface(&mut m, i as u32, &surf).unwrap();
     }
-    let out = arena.alloc(W * H).unwrap();
+    let out = arena.alloc(w * h).unwrap();
     let mut hierarchies = vec![];
     for ids in parts {
         // The PC side's check before sending: does this node's share fit?
@@ -224,6 +271,8 @@ fn load<S: Scalar>(hs: &HostScene, parts: &[Vec<u32>], words: usize) -> Loaded {
         scene,
         hierarchies,
         out,
+        w,
+        h,
     }
 }
 
@@ -244,15 +293,17 @@ fn render<S: Scalar>(
     format: PixelFormat,
     search: Search,
     blocks: &[(Block, Vec<Hierarchy>)],
-) -> (Image, rt::Stats, u64, f64) {
+) -> (Image, rt::Stats, Cycles, f64) {
     let opts = Options {
         search,
         format,
         shadow_cache: true,
     };
-    let mut words = vec![0u32; (W * H) as usize];
+    let (w, h) = (l.w, l.h);
+    let mut words = vec![0u32; (w * h) as usize];
     let mut stats = rt::Stats::default();
     let c0 = l.m.cycles;
+    let a0 = arith();
     let t0 = Instant::now();
     for (b, hs) in blocks {
         let s =
@@ -262,7 +313,7 @@ fn render<S: Scalar>(
         let bw = b.x1 - b.x0;
         for k in 0..b.pixels() as u32 {
             let (x, y) = (b.x0 + k % bw, b.y0 + k / bw);
-            words[(y * W + x) as usize] = l.m.mem[(l.out - l.m.base + k) as usize];
+            words[(y * w + x) as usize] = l.m.mem[(l.out - l.m.base + k) as usize];
         }
     }
     let secs = t0.elapsed().as_secs_f64();
@@ -270,8 +321,12 @@ fn render<S: Scalar>(
         PixelFormat::Grey => HostFormat::Grey,
         PixelFormat::Rgb => HostFormat::Rgb,
     };
-    let img = Image::from_words(hf, W, H, &words).unwrap();
-    (img, stats, l.m.cycles - c0, secs)
+    let img = Image::from_words(hf, w, h, &words).unwrap();
+    let cycles = Cycles {
+        other: l.m.cycles - c0,
+        arith: arith() - a0,
+    };
+    (img, stats, cycles, secs)
 }
 
 fn whole(l: &Loaded) -> Vec<(Block, Vec<Hierarchy>)> {
@@ -279,22 +334,23 @@ fn whole(l: &Loaded) -> Vec<(Block, Vec<Hierarchy>)> {
         Block {
             x0: 0,
             y0: 0,
-            x1: W,
-            y1: H,
+            x1: l.w,
+            y1: l.h,
         },
         l.hierarchies.clone(),
     )]
 }
 
-fn compare<S: Scalar>(name: &str, min_grey: f64, min_rgb: f64) {
-    let hs = parse(name);
+/// Renders `hs` at `w`×`h` in grey and RGB with the firmware and the reference, prints
+/// the comparison and the costs, and returns the two PSNRs.
+fn compare<S: Scalar>(name: &str, hs: &HostScene, w: u32, h: u32, words: usize) -> [f64; 2] {
     let t0 = Instant::now();
     let refs = [
-        reference::render(&hs, W, H, &reference::Options::default()),
+        reference::render(hs, w, h, &reference::Options::default()),
         reference::render(
-            &hs,
-            W,
-            H,
+            hs,
+            w,
+            h,
             &reference::Options {
                 format: HostFormat::Rgb,
                 ..reference::Options::default()
@@ -302,57 +358,141 @@ fn compare<S: Scalar>(name: &str, min_grey: f64, min_rgb: f64) {
         ),
     ];
     let ref_secs = t0.elapsed().as_secs_f64() / 2.0;
+    let mut psnr = [0.0; 2];
     for (k, format) in [PixelFormat::Grey, PixelFormat::Rgb]
         .into_iter()
         .enumerate()
     {
-        let mut l = load::<S>(&hs, &all_ids(&hs), 0x1_0000);
+        let mut l = load::<S>(hs, &all_ids(hs), words, w, h);
         let blocks = whole(&l);
         let (img, stats, cycles, secs) = render::<S>(&mut l, format, Search::Nearest, &blocks);
         let cmp = img.compare(&refs[k]).unwrap();
         println!(
-            "{name} {W}×{H} {} {format:?}: {cmp}; host {:.3} s (reference {:.3} s); \
-             {} emulated cycles ({:.1} ms at 40 ns), {} rays, {} shadow rays",
+            "{name} {w}×{h} {} {format:?}: {cmp}; host {secs:.3} s (reference {ref_secs:.3} s); \
+             emulated {} cycles = {:.1} ms at 40 ns ({} arithmetic, {} memory and control); \
+             {} rays, {} shadow rays, {} slab tests, {} primitive tests, max queue {}",
             S::NAME,
-            secs,
-            ref_secs,
-            cycles,
-            cycles as f64 * 40e-9 * 1e3,
+            cycles.arith + cycles.other,
+            (cycles.arith + cycles.other) as f64 * 40e-6,
+            cycles.arith,
+            cycles.other,
             stats.rays,
-            stats.shadow_rays
+            stats.shadow_rays,
+            stats.slab_tests,
+            stats.primitive_tests,
+            stats.max_queue,
         );
-        let min = if format == PixelFormat::Grey {
-            min_grey
-        } else {
-            min_rgb
-        };
-        assert!(
-            cmp.psnr >= min,
-            "{name} {} {format:?}: PSNR {:.2} dB below {min} dB ({cmp})",
-            S::NAME,
-            cmp.psnr
-        );
+        if k == 0 {
+            let mut by: Vec<(u64, Overhead)> = Overhead::ALL
+                .iter()
+                .zip(&l.m.overhead)
+                .map(|(&o, &c)| (c, o))
+                .filter(|&(c, _)| c > 0)
+                .collect();
+            by.sort_by(|a, b| b.0.cmp(&a.0));
+            let top: Vec<String> = by
+                .iter()
+                .take(8)
+                .map(|(c, o)| format!("{} {:.1}%", o.name(), 100.0 * *c as f64 / l.m.cycles as f64))
+                .collect();
+            println!(
+                "    (whole run incl. set-up: {} cycles; memory accesses {:.1}%; {})",
+                l.m.cycles,
+                100.0 * l.m.accesses as f64 / l.m.cycles as f64,
+                top.join(", ")
+            );
+        }
+        psnr[k] = cmp.psnr;
+    }
+    psnr
+}
+
+/// Bounds, measured (run with `--nocapture`; `docs/raytrace-firmware.md` has the
+/// figures): with `f64` the firmware computes the reference's bits (both images
+/// identical, PSNR ∞); with the C40's arithmetic thesis-20 is identical and balls-2
+/// has one pixel off by one level (83 dB grey, 88 dB RGB). The asserted bounds leave a
+/// margin for a few pixels flipping across a rounding boundary after unrelated changes
+/// (one pixel off by 45 levels at 64×48 is 52 dB), and stay above the project's 40 dB
+/// target.
+const F64_MIN_DB: f64 = 60.0;
+const C40_MIN_DB: f64 = 50.0;
+
+fn check(name: &str, psnr: [f64; 2], min: f64) {
+    for (p, f) in psnr.iter().zip(["grey", "RGB"]) {
+        assert!(*p >= min, "{name} {f}: PSNR {p:.2} dB below {min} dB");
     }
 }
 
 #[test]
 fn thesis_20_f64() {
-    compare::<f64>("thesis-20.nff", 50.0, 50.0);
+    let hs = parse("thesis-20.nff");
+    check(
+        "thesis-20 f64",
+        compare::<F64>("thesis-20", &hs, W, H, 0x1_0000),
+        F64_MIN_DB,
+    );
 }
 
 #[test]
 fn thesis_20_c40() {
-    compare::<F40>("thesis-20.nff", 40.0, 40.0);
+    let hs = parse("thesis-20.nff");
+    check(
+        "thesis-20 c40",
+        compare::<C40>("thesis-20", &hs, W, H, 0x1_0000),
+        C40_MIN_DB,
+    );
 }
 
 #[test]
 fn balls_2_f64() {
-    compare::<f64>("balls-2.nff", 50.0, 50.0);
+    let hs = parse("balls-2.nff");
+    check(
+        "balls-2 f64",
+        compare::<F64>("balls-2", &hs, W, H, 0x1_0000),
+        F64_MIN_DB,
+    );
 }
 
 #[test]
 fn balls_2_c40() {
-    compare::<F40>("balls-2.nff", 40.0, 40.0);
+    let hs = parse("balls-2.nff");
+    check(
+        "balls-2 c40",
+        compare::<C40>("balls-2", &hs, W, H, 0x1_0000),
+        C40_MIN_DB,
+    );
+}
+
+/// IEEE single precision everywhere, without the C40's 40-bit registers: measured for
+/// the number-format comparison. The sphere test's `b² − a·(V·V − r²)` cancels about
+/// 3600 against 3600 at thesis-20's distances; in 24-bit registers that leaves errors of
+/// the order of 1e-3 in grazing hits' `t`, more than ε = 1e-4, and hit points shadow
+/// themselves (shadow acne). Measured: thesis-20 27.2 dB grey (26.7 RGB), balls-2
+/// (nearer) 53.7 dB; the bounds only catch a regression.
+#[test]
+fn f32_for_comparison() {
+    for (name, min) in [("thesis-20", 24.0), ("balls-2", 40.0)] {
+        let hs = parse(&format!("{name}.nff"));
+        check(name, compare::<F32>(name, &hs, W, H, 0x1_0000), min);
+    }
+}
+
+/// SPD balls at size factor 4 (7382 objects) does not fit one node's 64K words with the
+/// C40's single-precision records (issue 5); in a larger flat memory it renders, and
+/// the queue stays far below its capacity.
+#[test]
+fn balls_4_needs_more_than_one_node_and_renders_in_a_larger_memory() {
+    let hs = ppds_host::spd::balls(4).unwrap();
+    let fp = rt::footprint(hs.objects.iter().map(|o| shape_size(&o.shape)), 1);
+    let scene = rt::scene_words(hs.lights.len() as u32, hs.surfaces.len() as u32, 5, 1);
+    println!(
+        "balls-4: {} objects, {} object words + {} hierarchy words + {} build scratch \
+         + {} scene words, against 65536 words of local SRAM",
+        fp.objects, fp.object_words, fp.hierarchy_words, fp.build_scratch_words, scene
+    );
+    assert!(fp.permanent() + scene > 65_536);
+    let psnr = compare::<C40>("balls-4", &hs, 32, 24, 0x4_0000);
+    check("balls-4 c40", psnr, C40_MIN_DB);
 }
 
 /// The thesis's object partitioning and its `Trace_a_ray` shortcut, measured: four
@@ -389,10 +529,10 @@ fn partitioned<S: Scalar>(name: &str) -> (f64, f64) {
             }
         }
     }
-    let mut single = load::<S>(&hs, &all_ids(&hs), 0x1_0000);
+    let mut single = load::<S>(&hs, &all_ids(&hs), 0x1_0000, W, H);
     let b = whole(&single);
     let (truth, _, _, _) = render::<S>(&mut single, PixelFormat::Grey, Search::Nearest, &b);
-    let mut l = load::<S>(&hs, &parts, 0x2_0000);
+    let mut l = load::<S>(&hs, &parts, 0x2_0000, W, H);
     let quarter = |k: u32| Block {
         x0: (k % 2) * W / 2,
         y0: (k / 2) * H / 2,

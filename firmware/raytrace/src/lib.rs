@@ -38,6 +38,9 @@
 #![no_std]
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
+// `!(x > 0)` is deliberate throughout: it is also true for NaN, which must be rejected
+// (the reference renderer does the same).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod arena;
 pub mod bvh;

@@ -215,7 +215,7 @@ pub fn store_cone<S: Scalar, M: Machine>(
     store_header(m, addr, Kind::Cone, id, surface, &e);
     ConeData {
         base,
-        axis: d.div(len),
+        axis: d / len,
         len,
         base_radius,
         slope: (apex_radius - base_radius) / len,
@@ -263,7 +263,7 @@ pub fn store_polygon<S: Scalar, M: Machine>(
     let len = raw.length();
     let zero = S::zero();
     let (normal, offset, drop_axis) = if len > zero && len < S::from_f64(f64::MAX) {
-        let normal = raw.div(len);
+        let normal = raw / len;
         let a = normal.abs();
         let drop_axis = if a.x >= a.y && a.x >= a.z {
             0

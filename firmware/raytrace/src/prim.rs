@@ -152,7 +152,7 @@ fn polygon_hit<S: Scalar, M: Machine>(
     let px = ray.origin.axis(u) + ray.dir.axis(u) * t;
     let py = ray.origin.axis(v) + ray.dir.axis(v) * t;
     let n = m.read(at(addr, polygon::count(w)));
-    if n < 3 || n > MAX_POLYGON_VERTICES {
+    if !(3..=MAX_POLYGON_VERTICES).contains(&n) {
         return Err(Error::BadRecord {
             addr,
             word: n,
@@ -234,7 +234,7 @@ pub(crate) fn normal<S: Scalar, M: Machine>(
         Some(Kind::Sphere) => {
             let c = Vec3::<S>::load(m, at(addr, sphere::center(w)));
             let r: S = m.load(at(addr, sphere::radius(w)));
-            Ok((p - c).div(r))
+            Ok((p - c) / r)
         }
         Some(Kind::Cone) => {
             let base = Vec3::<S>::load(m, at(addr, cone::base(w)));
@@ -244,7 +244,7 @@ pub(crate) fn normal<S: Scalar, M: Machine>(
             let rho = x - axis * x.dot(axis);
             let len = rho.length();
             let g = if test(m, len > S::zero()) {
-                rho.div(len) - axis * slope
+                rho / len - axis * slope
             } else if test(m, slope < S::zero()) {
                 // On the axis (a pointed apex): the axis is the only sensible answer.
                 axis

@@ -549,7 +549,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
             if !(dist > zero) {
                 continue;
             }
-            let l = lv.div(dist);
+            let l = lv / dist;
             let nl = n.dot(l);
             if !(nl > zero) {
                 continue;

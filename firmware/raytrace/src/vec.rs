@@ -9,7 +9,7 @@
 
 use c40::memmap::Addr;
 use c40::{Machine, Scalar};
-use core::ops::{Add, Mul, Neg, Sub};
+use core::ops::{Add, Div, Mul, Neg, Sub};
 
 /// A vector (or point, or colour) of three scalars.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,13 +78,6 @@ impl<S: Scalar> Vec3<S> {
     #[inline]
     pub fn scale(self, s: S) -> Self {
         Vec3::new(self.x * s, self.y * s, self.z * s)
-    }
-
-    /// Each component divided by `s` (three runtime divisions, as the reference's
-    /// `v / s`).
-    #[inline]
-    pub fn div(self, s: S) -> Self {
-        Vec3::new(self.x / s, self.y / s, self.z / s)
     }
 
     /// Euclidean length.
@@ -171,6 +164,16 @@ impl<S: Scalar> Mul<S> for Vec3<S> {
     #[inline]
     fn mul(self, s: S) -> Self {
         self.scale(s)
+    }
+}
+
+impl<S: Scalar> Div<S> for Vec3<S> {
+    type Output = Self;
+    /// Each component divided by `s`: three runtime divisions, as the reference's
+    /// `v / s`.
+    #[inline]
+    fn div(self, s: S) -> Self {
+        Vec3::new(self.x / s, self.y / s, self.z / s)
     }
 }
 

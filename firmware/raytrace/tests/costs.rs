@@ -36,8 +36,8 @@ fn cost_model_page_matches_the_table() {
         } else if line.starts_with("## ") {
             finish(current.take());
         } else if let Some(c) = current.as_mut() {
-            if line.starts_with("| **total** | **") {
-                let v = line["| **total** | **".len()..].split("**").next().unwrap();
+            if let Some(rest) = line.strip_prefix("| **total** | **") {
+                let v = rest.split("**").next().unwrap();
                 c.3 = Some(v.parse().unwrap());
             } else if line.starts_with("| `") {
                 let cols: Vec<&str> = line.split(" | ").collect();
@@ -72,7 +72,7 @@ fn charges_match_the_statistics() {
     assert_eq!(n(Overhead::RtTrace), s.rays);
     assert_eq!(n(Overhead::RtIntersect), s.searches);
     assert_eq!(n(Overhead::RtSlabTest), s.slab_tests);
-    assert_eq!(n(Overhead::RtSlabAxis) <= 3 * s.slab_tests, true);
+    assert!(n(Overhead::RtSlabAxis) <= 3 * s.slab_tests);
     assert_eq!(n(Overhead::RtPqInsert), s.pq_pushes);
     assert_eq!(n(Overhead::RtBvVisit), s.bv_visits);
     assert_eq!(n(Overhead::RtPrimTest), s.primitive_tests);
