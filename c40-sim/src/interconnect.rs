@@ -125,10 +125,15 @@ impl World {
                 _ => self.participant_horizon(*at, obs),
             };
             limit = limit.min(h);
-            if let Attach::Node { node, .. } = at {
-                if matches!(self.slots.get(*node).map(|s| &s.status), Some(Status::Waiting(_))) {
-                    waiting_ends.push(if i == 0 { End::A } else { End::B });
+            let waiting = match at {
+                Attach::Node { node, .. } => {
+                    matches!(self.slots.get(*node).map(|s| &s.status), Some(Status::Waiting(_)))
                 }
+                Attach::Device(_) => true,
+                Attach::Absent => false,
+            };
+            if waiting {
+                waiting_ends.push(if i == 0 { End::A } else { End::B });
             }
         }
         if limit == 0 {
@@ -161,6 +166,20 @@ impl World {
 
     /// When the node waiting at `end` of link `l` will be woken by what the link knows.
     fn wake_time(&self, l: usize, end: End) -> Option<Cycle> {
+        if let Attach::Device(d) = self.links[l].ends[end.index()] {
+            let next = self.devices[d].next;
+            let link = &self.links[l].link;
+            let mut at: Option<Cycle> = None;
+            if next.on_input {
+                at = link.input_ready_at(end);
+            }
+            if next.on_output {
+                if let Some(t) = link.output_room_at(end) {
+                    at = Some(at.map_or(t, |a| a.min(t)));
+                }
+            }
+            return at.map(|t| t.max(self.devices[d].last));
+        }
         let Attach::Node { node, port } = self.links[l].ends[end.index()] else { return None };
         let Some(Status::Waiting(w)) = self.slots.get(node).map(|s| &s.status) else { return None };
         let bit = 1u8 << port;
@@ -216,6 +235,7 @@ impl World {
                 }
             }
         }
+        self.wake_devices_on(l);
         // Schedule the step that will process the next interesting cycle `n`: at time
         // n + 1, when every participant has passed n. Keep an earlier pending step.
         let next = self.links[l].link.next_activity();

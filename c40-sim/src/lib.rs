@@ -32,6 +32,7 @@
 #![forbid(unsafe_code)]
 
 pub mod commport;
+pub mod device;
 pub mod error;
 pub mod functional;
 pub mod interconnect;

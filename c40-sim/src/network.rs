@@ -17,7 +17,7 @@
 //! assert!(outcome.result.is_ok());
 //! ```
 
-use crate::commport::{LinkEvent, LinkTiming};
+use crate::commport::{End, LinkEvent, LinkTiming};
 use crate::error::{Blocked, NodeId, SimError};
 use crate::interconnect::Attach;
 use crate::memory::GlobalSram;
@@ -72,7 +72,6 @@ impl NodeReport {
 
 /// The result of a run: the error that stopped it, if any, and everything the nodes
 /// produced up to then.
-#[derive(Debug)]
 pub struct RunOutcome {
     /// `Ok` when every node's firmware returned.
     pub result: Result<(), SimError>,
@@ -84,6 +83,8 @@ pub struct RunOutcome {
     pub global: Option<GlobalSram>,
     /// What crossed each link.
     pub links: Vec<LinkReport>,
+    /// The devices, handed back (downcast with [`Device::as_any`](crate::device::Device::as_any)).
+    pub devices: Vec<Box<dyn crate::device::Device>>,
 }
 
 /// What crossed one link during a run.
@@ -96,6 +97,17 @@ pub struct LinkReport {
     /// Actions that reached the link after it had processed their cycle (possible only
     /// when nodes run ahead by more than a word time; 0 at the reference quantum).
     pub late_actions: u64,
+}
+
+impl std::fmt::Debug for RunOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunOutcome")
+            .field("result", &self.result)
+            .field("nodes", &self.nodes)
+            .field("links", &self.links.len())
+            .field("devices", &self.devices.len())
+            .finish_non_exhaustive()
+    }
 }
 
 impl RunOutcome {
@@ -162,6 +174,49 @@ impl Network {
             Attach::Node { node: owner.0, port: owner.1 },
             Attach::Node { node: other.0, port: other.1 },
         ))
+    }
+
+    /// Connects the links of `topology` (its nodes must have been added, in id order).
+    /// Devices are attached separately with [`Network::attach_device`], since what sits
+    /// behind them (the PC program) is the caller's.
+    ///
+    /// # Errors
+    /// When the network has a different number of nodes, or a link cannot be made.
+    pub fn wire(&mut self, topology: &crate::topology::Topology, timing: LinkTiming) -> Result<(), SimError> {
+        let have = self.coroutines.len();
+        if have != topology.node_count() {
+            return Err(SimError::Config(format!(
+                "topology {} has {} nodes but the network has {have}",
+                topology.name(),
+                topology.node_count()
+            )));
+        }
+        self.world.borrow_mut().link_timing = timing;
+        for link in topology.links() {
+            self.connect(
+                (link.a.node, link.a.port.number()),
+                (link.b.node, link.b.port.number()),
+                timing,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Attaches a device (such as the PC's interface card) to a node's comm port. The
+    /// device owns the token at reset when the node's port does not (ports 3–5).
+    ///
+    /// # Errors
+    /// A port number above 5 or a port already connected.
+    pub fn attach_device(&mut self, node: NodeId, port: u8, device: Box<dyn crate::device::Device>) -> Result<usize, SimError> {
+        if port > 5 {
+            return Err(SimError::Config(format!("node {node} has no comm port {port} (ports are 0–5)")));
+        }
+        let mut w = self.world.borrow_mut();
+        if w.ports.get(node).and_then(|p| p[port as usize]).is_some() {
+            return Err(SimError::Config(format!("node {node} port {port} is already connected")));
+        }
+        let device_end = if port < 3 { End::B } else { End::A };
+        Ok(w.add_device(device, Attach::Node { node, port }, device_end))
     }
 
     /// The events of every link so far, in link order (for tests and reports).
@@ -263,6 +318,7 @@ impl Network {
         match ev {
             Event::Wake { node, token } => w.wake(node, token, time),
             Event::LinkStep { link } => w.link_step(link, time),
+            Event::DeviceRun { device, token } => w.run_device(device, token, time),
         }
     }
 
@@ -362,6 +418,14 @@ impl Network {
                 core,
             });
         }
+        let end_time = w.slots.iter().map(|s| s.time).max().unwrap_or(0);
+        let mut devices = Vec::new();
+        for d in w.devices.iter_mut() {
+            if let Some(mut dev) = d.device.take() {
+                dev.finish(end_time.max(d.last));
+                devices.push(dev);
+            }
+        }
         if let Some(t) = w.trace.as_mut() {
             t.finish();
         }
@@ -382,6 +446,7 @@ impl Network {
             log,
             global,
             links,
+            devices,
         }
     }
 }

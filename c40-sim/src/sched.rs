@@ -137,6 +137,8 @@ pub(crate) enum Event {
     Wake { node: NodeId, token: u64 },
     /// Process a link through the previous cycle.
     LinkStep { link: usize },
+    /// Run a device if its schedule still has this token.
+    DeviceRun { device: usize, token: u64 },
 }
 
 /// The event queue, ordered by (time, insertion sequence): simultaneous events run in
@@ -220,7 +222,9 @@ pub(crate) struct World {
     pub trace: Option<Box<dyn crate::trace::TraceSink>>,
     /// The trace header, until the run starts.
     pub trace_header: Option<crate::trace::TraceHeader>,
-    next_token: u64,
+    /// Devices on comm ports.
+    pub devices: Vec<crate::device::DeviceSlot>,
+    pub(crate) next_token: u64,
 }
 
 impl World {
@@ -237,6 +241,7 @@ impl World {
             link_timing: crate::commport::LinkTiming::default(),
             trace: None,
             trace_header: None,
+            devices: Vec::new(),
             next_token: 0,
         }
     }

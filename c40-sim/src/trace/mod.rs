@@ -6,6 +6,8 @@
 //! the link is processed, which may be after later node events: consumers sort by time.)
 //! A run without a sink pays nothing but a branch.
 
+pub mod file;
+
 use crate::commport::{Action, End, HandoverEvent, WordEvent};
 use crate::error::NodeId;
 use crate::interconnect::Attach;
