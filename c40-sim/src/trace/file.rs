@@ -1412,21 +1412,37 @@ impl fmt::Debug for FileSink {
     }
 }
 
+/// Counts the bytes the file really took, under the buffer.
+struct Counting<W> {
+    inner: W,
+    bytes: u64,
+}
+
+impl<W: Write> Write for Counting<W> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.bytes += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.inner.flush()
+    }
+}
+
 fn writer_thread<W: Write>(
     w: W,
     name: String,
     rx: Receiver<Msg>,
     recycle: Sender<Vec<TraceEvent>>,
 ) -> Result<FileStats, TraceError> {
-    let mut out = BufWriter::with_capacity(1 << 18, w);
-    let mut stats = FileStats::default();
+    let mut out = BufWriter::with_capacity(1 << 18, Counting { inner: w, bytes: 0 });
+    let mut events = 0u64;
     let mut error: Option<io::Error> = None;
     let mut header_done = false;
-    let mut write = |bytes: &[u8], stats: &mut FileStats, error: &mut Option<io::Error>| {
+    let mut write = |bytes: &[u8], error: &mut Option<io::Error>| {
         if error.is_none() {
-            match out.write_all(bytes) {
-                Ok(()) => stats.bytes += bytes.len() as u64,
-                Err(e) => *error = Some(e),
+            if let Err(e) = out.write_all(bytes) {
+                *error = Some(e);
             }
         }
     };
@@ -1436,21 +1452,17 @@ fn writer_thread<W: Write>(
             Msg::Header(h) => {
                 if !header_done {
                     header_done = true;
-                    write(&encode_header(&h), &mut stats, &mut error);
+                    write(&encode_header(&h), &mut error);
                 }
             }
             Msg::Events(mut v) => {
                 if !header_done {
                     header_done = true;
-                    write(
-                        &encode_header(&TraceHeader::default()),
-                        &mut stats,
-                        &mut error,
-                    );
+                    write(&encode_header(&TraceHeader::default()), &mut error);
                 }
                 for e in &v {
-                    write(&Record::from_event(e).to_bytes(), &mut stats, &mut error);
-                    stats.events += 1;
+                    write(&Record::from_event(e).to_bytes(), &mut error);
+                    events += 1;
                 }
                 v.clear();
                 let _ = recycle.try_send(v);
@@ -1458,25 +1470,18 @@ fn writer_thread<W: Write>(
         }
     }
     if !header_done {
-        write(
-            &encode_header(&TraceHeader::default()),
-            &mut stats,
-            &mut error,
-        );
+        write(&encode_header(&TraceHeader::default()), &mut error);
     }
-    write(
-        &Record::end(stats.events).to_bytes(),
-        &mut stats,
-        &mut error,
-    );
+    write(&Record::end(events).to_bytes(), &mut error);
     drop(write);
     if error.is_none() {
         if let Err(e) = out.flush() {
             error = Some(e);
         }
     }
+    let bytes = out.get_ref().bytes;
     match error {
-        Some(e) => Err(TraceError::new(&name, stats.bytes, TraceErrorKind::Io(e))),
-        None => Ok(stats),
+        Some(e) => Err(TraceError::new(&name, bytes, TraceErrorKind::Io(e))),
+        None => Ok(FileStats { events, bytes }),
     }
 }
