@@ -45,6 +45,15 @@ pub enum Error {
         /// The object's address.
         addr: Addr,
     },
+    /// A ray needs a remote space that is not in memory (the search reached its volume
+    /// before any nearer hit): the node must fetch that memory and trace the pixel again
+    /// (thesis §4.4.2, "Virtual Memory System").
+    NeedSpace {
+        /// The space's number.
+        space: u32,
+        /// The node that owns it.
+        owner: u32,
+    },
     /// The address does not hold a scene record.
     NotAScene {
         /// The address.
@@ -98,6 +107,9 @@ impl fmt::Display for Error {
                 f,
                 "object at {addr:#010x} is outside the arena the hierarchy is built in"
             ),
+            Error::NeedSpace { space, owner } => {
+                write!(f, "remote space {space} of node {owner} is not in memory")
+            }
             Error::NotAScene { addr } => write!(f, "no scene record at {addr:#010x}"),
             Error::NoView => write!(f, "the scene has no view"),
             Error::BadBlock {

@@ -40,6 +40,10 @@ pub enum Kind {
     Cone = 3,
     /// `T_TRI`: a triangle patch with vertex normals.
     Patch = 4,
+    /// A remote space that is not in memory: the volume of another node's permanent
+    /// memory (its BV, thesis §4.4.2), standing in the search for the objects it holds.
+    /// The id word holds the space's number, the surface word the node that owns it.
+    Remote = 5,
 }
 
 impl Kind {
@@ -51,6 +55,7 @@ impl Kind {
             2 => Some(Kind::Polygon),
             3 => Some(Kind::Cone),
             4 => Some(Kind::Patch),
+            5 => Some(Kind::Remote),
             _ => None,
         }
     }

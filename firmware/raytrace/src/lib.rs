@@ -59,7 +59,9 @@ pub use bvh::{build, build_from_slice, check, Hierarchy, HierarchyInfo};
 pub use error::Error;
 pub use footprint::{footprint, scene_words, Footprint, ShapeSize};
 pub use layout::{Kind, Surface, View};
-pub use objects::{store_cone, store_object, store_patch, store_polygon, store_sphere, Shape};
+pub use objects::{
+    store_cone, store_object, store_patch, store_polygon, store_remote, store_sphere, Shape,
+};
 pub use pq::PQ_CAPACITY;
 pub use prim::MAX_POLYGON_VERTICES;
 pub use scene::{Camera, Scene, MAX_LEVEL, MAX_LIGHTS};

@@ -365,3 +365,24 @@ pub fn store_patch<S: Scalar, M: Machine>(
     .store(m, addr);
     Ok(addr)
 }
+
+/// Stores the stand-in for a remote space that is not in memory: a record with the
+/// space's volume (its six extents, already padded by the owner) that the search treats
+/// as "objects may be in here" (see [`Kind::Remote`]). Returns it as a one-record
+/// hierarchy, to put in the tracer's list where the space's real hierarchy would go.
+pub fn store_remote<S: Scalar, M: Machine>(
+    m: &mut M,
+    arena: &mut Arena,
+    space: u32,
+    owner: u32,
+    extents: &[[S; 2]; 3],
+) -> Result<crate::bvh::Hierarchy, Error> {
+    let w = layout::w::<S>();
+    let addr = arena.alloc(layout::obj::header(w))?;
+    m.charge(Overhead::RtMakeObject);
+    store_header(m, addr, Kind::Remote, space, owner, extents);
+    Ok(crate::bvh::Hierarchy {
+        base: arena.base(),
+        root: addr - arena.base(),
+    })
+}

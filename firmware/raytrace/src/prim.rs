@@ -35,7 +35,7 @@ pub(crate) fn intersect<S: Scalar, M: Machine>(
         Some(Kind::Cone) => Ok(cone_hit(m, addr, ray, eps)),
         Some(Kind::Polygon) => polygon_hit(m, addr, ray, eps),
         Some(Kind::Patch) => Ok(patch_hit(m, addr, ray, eps)),
-        Some(Kind::Composite) | None => Err(Error::BadRecord {
+        Some(Kind::Composite) | Some(Kind::Remote) | None => Err(Error::BadRecord {
             addr,
             word: kind,
             what: "not a primitive kind",
@@ -265,7 +265,7 @@ pub(crate) fn normal<S: Scalar, M: Machine>(
             let alpha = S::one() - beta - gamma;
             Ok((n0 * alpha + n1 * beta + n2 * gamma).normalize_or(geometric))
         }
-        Some(Kind::Composite) | None => Err(Error::BadRecord {
+        Some(Kind::Composite) | Some(Kind::Remote) | None => Err(Error::BadRecord {
             addr,
             word: kind,
             what: "not a primitive kind",

@@ -353,6 +353,12 @@ impl<'h, S: Scalar> Tracer<'h, S> {
                 }
             }
             let kind = m.read(at(item.addr, obj::KIND));
+            if kind == Kind::Remote as u32 {
+                // A remote space reached before any nearer hit: its objects may matter.
+                let space = m.read(at(item.addr, obj::ID));
+                let owner = m.read(at(item.addr, obj::SURFACE));
+                return Err(Error::NeedSpace { space, owner });
+            }
             if kind == Kind::Composite as u32 {
                 self.stats.bv_visits += 1;
                 m.charge(Overhead::RtBvVisit);
