@@ -25,7 +25,11 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod mailbox;
 pub mod message;
+pub mod net;
+pub mod pool;
 pub mod port;
 
 pub use message::{Header, MsgType, HEADER_WORDS, PC};
+pub use net::{NetConfig, MAX_NODES, NO_ROUTE};

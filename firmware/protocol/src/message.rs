@@ -103,8 +103,12 @@ message_types! {
     Start = 0x100, "START";
     /// PC → root: an object's new position for the next frame (scripted motion).
     Motion = 0x101, "MOTION";
-    /// PC → root: end of the animation.
+    /// PC → root, root → nodes: the run is over.
     Stop = 0x102, "STOP";
+    /// PC → root: the scene's bounding box (min, max), before the objects.
+    Bounds = 0x103, "BOUNDS";
+    /// Root → PC: the last block of a frame has been sent.
+    FrameDone = 0x104, "FRAMEDONE";
 
     // ---- root → nodes ----
     /// Root → node: a camera/view parameter set (the thesis's FROM/AT/UP/ANGLE/RES to

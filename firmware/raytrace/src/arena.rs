@@ -60,6 +60,24 @@ impl Arena {
         }
     }
 
+    /// The arena's state as four words, to keep it in emulated memory between an
+    /// interrupt routine that allocates and the code that uses the records (the
+    /// firmware's allocator state lives in memory, as C's heap pointers do).
+    pub const fn to_words(&self) -> [u32; 4] {
+        [self.base, self.lo, self.hi, self.end]
+    }
+
+    /// An arena from [`Arena::to_words`]; inconsistent words give an empty arena at the
+    /// same base rather than one that could hand out overlapping ranges.
+    pub const fn from_words(w: [u32; 4]) -> Arena {
+        let (base, lo, hi, end) = (w[0], w[1], w[2], w[3]);
+        if lo <= hi && hi <= end && end <= u32::MAX - base {
+            Arena { base, lo, hi, end }
+        } else {
+            Arena { base, lo: 0, hi: 0, end: 0 }
+        }
+    }
+
     /// First address of the range.
     pub const fn base(&self) -> Addr {
         self.base

@@ -1,0 +1,91 @@
+//! Where a worker keeps what in its 64K words of local SRAM (thesis §2.2.2), and how much
+//! room a scene leaves — the pre-flight check the PC runs before rendering.
+//!
+//! ```text
+//! 0x30_0000  program image (code)                       CODE_WORDS
+//! 0x30_2000  interrupt vector table (512-word aligned)  64
+//! 0x30_2040  variables shared by interrupts and main    G_WORDS
+//!            configuration (node ids, route table)      CFG_WORDS
+//!            mailbox (DMA send queues)                  MAILBOX_WORDS
+//!            forwarding scratch, PACK ring, cache table, request headers
+//!            small message buffers, two IMAGE buffers
+//! MEMORY_BASE  scene record, lights, surfaces, stand-ins for remote spaces,
+//!              then the permanent objects and their hierarchy,
+//!              then the cache of remote memories              … up to 0x31_0000
+//! ```
+
+use c40::memmap::{Addr, LOCAL_SRAM_BASE, LOCAL_SRAM_WORDS};
+use ppds_protocol::mailbox::MAILBOX_WORDS;
+use ppds_protocol::pool::Pool;
+use ppds_protocol::MAX_NODES;
+
+/// Words reserved for the program image (the thesis's code listing "would have taken
+/// over 200 pages"; 8K words is a generous C40 code size for it).
+pub const CODE_WORDS: u32 = 0x2000;
+/// The interrupt vector table.
+pub const IVT: Addr = LOCAL_SRAM_BASE + CODE_WORDS;
+/// Shared variables.
+pub const G: Addr = IVT + 0x40;
+/// Words of shared variables.
+pub const G_WORDS: u32 = 64;
+pub(crate) const G_FLAGS: Addr = G;
+pub(crate) const G_NOBJ: Addr = G + 1;
+pub(crate) const G_PERM: Addr = G + 2; // 4 words
+pub(crate) const G_LIST: Addr = G + 6; // 4 words
+pub(crate) const G_OWN_BASE: Addr = G + 10;
+pub(crate) const G_OWN_ROOT: Addr = G + 11;
+pub(crate) const G_BUILT: Addr = G + 12;
+pub(crate) const G_CACHE_BASE: Addr = G + 13;
+pub(crate) const G_CACHE_TOP: Addr = G + 14;
+pub(crate) const G_BV_COUNT: Addr = G + 15;
+pub(crate) const G_SCENE: Addr = G + 16;
+pub(crate) const G_RUN_FLAGS: Addr = G + 17;
+pub(crate) const G_FRAMES: Addr = G + 18;
+pub(crate) const G_PACK_HEAD: Addr = G + 19;
+pub(crate) const G_PACK_TAIL: Addr = G + 20;
+pub(crate) const G_STUBS: Addr = G + 21;
+pub(crate) const G_REQ_PENDING: Addr = G + 22; // 4 words: a bit per node
+pub(crate) const FLAG_VIEW: u32 = 1;
+pub(crate) const FLAG_LOBJ: u32 = 2;
+pub(crate) const FLAG_STOP: u32 = 4;
+/// The node's configuration, for the interrupt routines.
+pub(crate) const CFG: Addr = G + G_WORDS;
+const CFG_WORDS: u32 = 4 + MAX_NODES as u32;
+pub(crate) const MAILBOX: Addr = CFG + CFG_WORDS;
+pub(crate) const SCRATCH: Addr = MAILBOX + MAILBOX_WORDS;
+pub(crate) const PACK_RING: Addr = SCRATCH + 24;
+pub(crate) const PACK_SLOTS: u32 = 8;
+/// Per node: state, cached base, cached root, stand-in base, stand-in root.
+pub(crate) const CACHE_TABLE: Addr = PACK_RING + PACK_SLOTS * 5;
+pub(crate) const CACHE_ENTRY: u32 = 5;
+pub(crate) const CACHE_EMPTY: u32 = 0;
+pub(crate) const CACHE_REQUESTED: u32 = 1;
+pub(crate) const CACHE_LOADED: u32 = 2;
+/// Per requester: done word, header, owner, root, length.
+pub(crate) const OBJR_HEADERS: Addr = CACHE_TABLE + MAX_NODES as u32 * CACHE_ENTRY;
+pub(crate) const OBJR_HEADER_WORDS: u32 = 8;
+/// Small message buffers.
+pub(crate) const SMALL: Pool = Pool { base: OBJR_HEADERS + MAX_NODES as u32 * OBJR_HEADER_WORDS, count: 16, size: 48 };
+/// The largest block the root hands out (`ppds_root::MAX_BLOCK`).
+pub const MAX_BLOCK: u32 = 2048;
+/// IMAGE buffers: done word, header, four corners, pixels.
+pub(crate) const IMAGE: Pool = Pool { base: SMALL.base + SMALL.count * SMALL.size, count: 2, size: 1 + 4 + 4 + MAX_BLOCK };
+/// First word of the scene memory.
+pub const MEMORY_BASE: Addr = IMAGE.base + IMAGE.count * IMAGE.size;
+/// One past the last word of local SRAM.
+pub const MEMORY_END: Addr = LOCAL_SRAM_BASE + LOCAL_SRAM_WORDS;
+
+const _: () = assert!(MEMORY_BASE < MEMORY_END);
+
+/// Words left for the scene, the permanent objects, their hierarchy and the cache.
+pub const fn available_words() -> u32 {
+    MEMORY_END - MEMORY_BASE
+}
+
+/// Words a worker needs before it can trace: the scene record (`scene_words`), the
+/// stand-ins for `nodes` spaces (`header` words each), the list of object addresses
+/// (the larger of `objects` and 64, sized as a sixteenth of what is left), and the
+/// permanent objects with the hierarchy's build at its peak (`peak`).
+pub fn required_words(scene_words: u64, nodes: u32, header: u32, objects: u32, peak: u64) -> u64 {
+    scene_words + nodes as u64 * header as u64 + (objects.max(64) as u64) + peak
+}

@@ -1,0 +1,624 @@
+//! The worker program of the thesis's parallel ray tracer (thesis §4.4; Appendix B, node
+//! code: `main()`, `message_init()`, `cpuint()`, `Raytrace()`, `Trace_a_ray()`).
+//!
+//! A worker:
+//! 1. receives the view, lights, surfaces and its *permanent* objects from the root (the
+//!    objects in its part of space, thesis §4.4.2), stores them in its local memory and
+//!    builds the Kay–Kajiya hierarchy over them;
+//! 2. tells every other worker the bounds of its space (BV) and the root that it is
+//!    ready (GO);
+//! 3. traces the blocks of pixels the root sends (PACK), returns each as an IMAGE, and
+//!    asks for more (RQ);
+//! 4. when a ray reaches another worker's space before any nearer hit, asks that worker
+//!    for its permanent memory (REQMEM), receives the whole of it into a cache (the
+//!    thesis's virtual memory: "the entire permanent memory of the remote node was
+//!    transferred upon a request"), and traces the pixel again; the memory stays in the
+//!    cache for the frame (the thesis's 100 % hit rate after the first request);
+//! 5. answers other workers' REQMEM with its own permanent memory, by DMA, from its
+//!    interrupt routine.
+//!
+//! A pixel's value does not depend on which worker traced it: every ray is traced to its
+//! true nearest hit over all the spaces it reaches (the thesis's shortcut of searching
+//! remote spaces only after a local miss is an option, `START` flag bit 1).
+#![no_std]
+#![warn(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod layout;
+
+use c40::cost::Overhead;
+use c40::memmap::Addr;
+use c40::regs::{Iie, Interrupt};
+use c40::{Machine, Scalar};
+use core::marker::PhantomData;
+use layout::*;
+use ppds_protocol::mailbox::{self, wait_until, Mailbox};
+use ppds_protocol::net::note;
+use ppds_protocol::port::in_word;
+use ppds_protocol::{Header, MsgType, NetConfig, HEADER_WORDS, MAX_NODES, PC};
+use ppds_raytrace::{
+    build, pixel_word, store_remote, Arena, Camera, Error, Hierarchy, Options, PixelFormat, Scene,
+    Search, Surface, Tracer, Vec3, MAX_LEVEL,
+};
+
+/// How a worker is configured (burnt into its program).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WorkerConfig {
+    /// The network as this worker sees it.
+    pub net: NetConfig,
+}
+
+/// The worker program.
+#[derive(Debug)]
+pub struct Worker<S> {
+    cfg: WorkerConfig,
+    _s: PhantomData<S>,
+}
+
+/// An observer that does nothing (static scenes need no nets).
+struct Quiet;
+impl<S: Scalar> ppds_raytrace::Observer<S> for Quiet {}
+
+impl<S: Scalar> Worker<S> {
+    /// The program with its configuration.
+    pub fn new(cfg: WorkerConfig) -> Worker<S> {
+        Worker { cfg, _s: PhantomData }
+    }
+
+    /// Runs the worker until the root sends STOP.
+    pub fn run<M: Machine>(self, m: &mut M) {
+        let net = self.cfg.net;
+        save_net(m, &net);
+        for a in G..G + G_WORDS {
+            m.write(a, 0);
+        }
+        let mb = Mailbox::new(m, MAILBOX);
+        SMALL.init(m);
+        IMAGE.init(m);
+        for n in 0..MAX_NODES as u32 {
+            m.write(OBJR_HEADERS + n * OBJR_HEADER_WORDS, 1);
+        }
+        m.set_ivtp(IVT);
+        install::<S, M>(m);
+        mailbox::install_dmaint::<M, MAILBOX>(m);
+        let iie = m.iie();
+        m.set_iie(Iie(iie.bits() | Iie::ALL_ICRDY));
+        m.enable_interrupts();
+
+        // 1. The scene: everything arrives by interrupt; the last object comes with LOBJ.
+        wait_until(m, |m| m.read(G_FLAGS) & FLAG_LOBJ != 0);
+        let w = S::WORDS as u32;
+        let mut perm = Arena::from_words(load4(m, G_PERM));
+        let list = Arena::from_words(load4(m, G_LIST));
+        let count = m.read(G_NOBJ);
+        let list_addr = list.base() + list.size() - count;
+        // The list of object addresses sits at the top of the list arena; the build's
+        // work arrays come from the top of the permanent arena.
+        let h = match build::<S, M>(m, &mut perm, list_addr, count) {
+            Ok(h) => h,
+            Err(e) => fail(m, e),
+        };
+        m.write(G_OWN_BASE, h.base);
+        m.write(G_OWN_ROOT, h.root);
+        store4(m, G_PERM, perm.to_words());
+        m.write(G_BUILT, 1);
+        let perm_end = perm.base() + perm.used();
+        m.write(G_CACHE_BASE, perm_end);
+        m.write(G_CACHE_TOP, perm_end);
+        m.annotate(note::MEMORY_USED, perm_end - MEMORY_BASE);
+        // Serve the memory requests that came before the hierarchy was ready.
+        serve_pending::<M>(m, &net, &mb);
+
+        // 2. BV to every other worker, then wait for theirs; GO to the root.
+        let root_addr = h.root_addr();
+        let mut bv = [0u32; 1 + 12];
+        bv[0] = net.me;
+        for axis in 0..3 {
+            for hi in 0..2u32 {
+                let v: S = m.load(root_addr + ppds_raytrace::layout::obj::extent(w, axis, hi));
+                let words = v.to_words();
+                for j in 0..w {
+                    bv[(1 + (hi * 3 + axis) * w + j) as usize] = words[j as usize];
+                }
+            }
+        }
+        for other in net.workers().filter(|&o| o != net.me) {
+            SMALL.send(m, &net, &mb, other, MsgType::Bv, 1 + 6 * w, |_, i| bv[i as usize]);
+        }
+        let others = net.worker_count().saturating_sub(1);
+        wait_until(m, |m| m.read(G_BV_COUNT) >= others);
+        SMALL.send(m, &net, &mb, net.root, MsgType::Go, 0, |_, _| 0);
+
+        // 3. Blocks until STOP.
+        let scene_addr = m.read(G_SCENE);
+        let scene = match Scene::open::<S, M>(m, scene_addr) {
+            Ok(s) => s,
+            Err(e) => fail(m, e),
+        };
+        let flags = m.read(G_RUN_FLAGS);
+        let opts = Options {
+            search: if flags & 2 != 0 { Search::LocalFirst } else { Search::Nearest },
+            format: if flags & 1 != 0 { PixelFormat::Rgb } else { PixelFormat::Grey },
+            shadow_cache: true,
+        };
+        let mut which = 0u32;
+        loop {
+            wait_until(m, |m| pending_pack(m) || m.read(G_FLAGS) & FLAG_STOP != 0);
+            let Some(block) = pop_pack(m) else { break };
+            // Double-buffered IMAGE messages: wait until this buffer's last one has gone.
+            let buf = IMAGE.base + which * IMAGE.size;
+            which ^= 1;
+            wait_until(m, |m| m.read(buf) == 1);
+            m.write(buf, 0);
+            trace_block::<S, M>(m, &net, &mb, &scene, opts, block, buf + 1 + HEADER_WORDS as u32 + 4);
+            let [x0, y0, x1, y1] = block;
+            let pixels = (x1 - x0 + 1) * (y1 - y0 + 1);
+            let h = Header::new(PC, MsgType::Image, net.me, 4 + pixels);
+            let msg = buf + 1;
+            for (i, word) in h.words().into_iter().chain(block).enumerate() {
+                m.write(msg + i as u32, word);
+            }
+            let Some(port) = net.port_to(PC) else { m.fault("no route to the root", net.root) };
+            wait_until(m, |m| mb.send(m, port, msg, HEADER_WORDS as u32 + 4 + pixels, buf));
+            m.annotate(note::BLOCK_TRACED, pixels);
+            SMALL.send(m, &net, &mb, net.root, MsgType::Rq, 0, |_, _| 0);
+        }
+        // Let the last messages leave.
+        wait_until(m, |m| (0..6).all(|p| mb.pending(m, p) == 0));
+        m.disable_interrupts();
+    }
+}
+
+fn fail<M: Machine>(m: &mut M, e: Error) -> ! {
+    let (what, value) = match e {
+        Error::OutOfMemory(a) => ("the worker's memory is full", a.needed),
+        Error::BadIndex { what, index, .. } => (what, index),
+        Error::Degenerate { what, id } => (what, id),
+        Error::BadRecord { what, word, .. } => (what, word),
+        Error::OutsideArena { addr } => ("object outside its arena", addr),
+        Error::NeedSpace { owner, .. } => ("remote space needed outside a pixel trace", owner),
+        Error::NotAScene { addr } => ("no scene record", addr),
+        Error::NoView => ("the scene has no view", 0),
+        Error::BadBlock { x0, .. } => ("pixel block outside the image", x0),
+        Error::QueueFull { capacity } => ("ray-tracer priority queue full", capacity),
+        _ => ("ray-tracer error", 0),
+    };
+    m.fault(what, value)
+}
+
+fn load4<M: Machine>(m: &mut M, a: Addr) -> [u32; 4] {
+    [m.read(a), m.read(a + 1), m.read(a + 2), m.read(a + 3)]
+}
+
+fn store4<M: Machine>(m: &mut M, a: Addr, w: [u32; 4]) {
+    for (i, v) in w.into_iter().enumerate() {
+        m.write(a + i as u32, v);
+    }
+}
+
+fn save_net<M: Machine>(m: &mut M, net: &NetConfig) {
+    m.write(CFG, net.me);
+    m.write(CFG + 1, net.root);
+    m.write(CFG + 2, net.nodes);
+    m.write(CFG + 3, net.pc_port as u32);
+    for (i, &p) in net.routes.iter().enumerate() {
+        m.write(CFG + 4 + i as u32, p as u32);
+    }
+}
+
+fn load_net<M: Machine>(m: &mut M) -> NetConfig {
+    let mut routes = [ppds_protocol::NO_ROUTE; MAX_NODES];
+    for (i, r) in routes.iter_mut().enumerate() {
+        *r = m.read(CFG + 4 + i as u32) as u8;
+    }
+    NetConfig { me: m.read(CFG), root: m.read(CFG + 1), nodes: m.read(CFG + 2), routes, pc_port: m.read(CFG + 3) as u8 }
+}
+
+fn pending_pack<M: Machine>(m: &mut M) -> bool {
+    m.read(G_PACK_HEAD) != m.read(G_PACK_TAIL)
+}
+
+fn pop_pack<M: Machine>(m: &mut M) -> Option<[u32; 4]> {
+    m.critical(|m| {
+        let h = m.read(G_PACK_HEAD);
+        if h == m.read(G_PACK_TAIL) {
+            return None;
+        }
+        let slot = PACK_RING + (h % PACK_SLOTS) * 5;
+        let b = [m.read(slot), m.read(slot + 1), m.read(slot + 2), m.read(slot + 3)];
+        m.write(G_PACK_HEAD, h.wrapping_add(1));
+        Some(b)
+    })
+}
+
+/// The spaces a ray may need, own first: for each other worker its cached memory if it
+/// is here, else its stand-in. Returns how many.
+fn spaces<M: Machine>(m: &mut M, net: &NetConfig, out: &mut [Hierarchy; MAX_NODES]) -> usize {
+    let mut n = 0;
+    out[n] = Hierarchy { base: m.read(G_OWN_BASE), root: m.read(G_OWN_ROOT) };
+    n += 1;
+    for other in net.workers().filter(|&o| o != net.me) {
+        m.charge(Overhead::LoopIteration);
+        let e = CACHE_TABLE + other * CACHE_ENTRY;
+        out[n] = if m.read(e) == CACHE_LOADED {
+            Hierarchy { base: m.read(e + 1), root: m.read(e + 2) }
+        } else {
+            Hierarchy { base: m.read(e + 3), root: m.read(e + 4) }
+        };
+        n += 1;
+    }
+    n
+}
+
+/// Traces a block (inclusive corners) into `out`, fetching remote memories as rays need
+/// them.
+fn trace_block<S: Scalar, M: Machine>(
+    m: &mut M,
+    net: &NetConfig,
+    mb: &Mailbox,
+    scene: &Scene,
+    opts: Options,
+    [x0, y0, x1, y1]: [u32; 4],
+    out: Addr,
+) {
+    let mut list = [Hierarchy { base: 0, root: 0 }; MAX_NODES];
+    let width = x1 - x0 + 1;
+    let total = width * (y1 - y0 + 1);
+    // Pixels before `next` are done: a pixel's value depends on the scene only, not on
+    // which memories happen to be cached, so a restart resumes where it stopped.
+    let mut next = 0u32;
+    let mut retries = 0u32;
+    'restart: while next < total {
+        let n = spaces(m, net, &mut list);
+        let mut tracer = match Tracer::<S>::new(m, scene, &list[..n], opts) {
+            Ok(t) => t,
+            Err(e) => fail(m, e),
+        };
+        while next < total {
+            m.charge(Overhead::LoopIteration);
+            let (x, y) = (x0 + next % width, y0 + next / width);
+            match tracer.trace_pixel(m, &mut Quiet, x, y) {
+                Ok(c) => {
+                    let word = pixel_word(c, opts.format);
+                    m.write(out + next, word);
+                    next += 1;
+                    retries = 0;
+                }
+                Err(Error::NeedSpace { owner, .. }) => {
+                    retries += 1;
+                    if retries > 2 * net.nodes {
+                        // Every memory this pixel needs cannot be in the cache at once.
+                        m.fault("the cache cannot hold the remote memories one pixel needs", owner);
+                    }
+                    fetch(m, net, mb, owner);
+                    m.annotate(note::RETRACE, 1);
+                    continue 'restart;
+                }
+                Err(e) => fail(m, e),
+            }
+        }
+    }
+}
+
+/// Asks `owner` for its permanent memory and waits until it is in the cache.
+fn fetch<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, owner: u32) {
+    let e = CACHE_TABLE + owner * CACHE_ENTRY;
+    if m.read(e) != CACHE_REQUESTED {
+        m.write(e, CACHE_REQUESTED);
+        m.annotate(note::REQMEM, owner);
+        SMALL.send(m, net, mb, owner, MsgType::ReqMem, 1, |_, _| net.me);
+    }
+    wait_until(m, |m| m.read(e) == CACHE_LOADED);
+}
+
+/// Serves the memory requests recorded before the hierarchy was built.
+fn serve_pending<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox) {
+    m.critical(|m| {
+        let pending = [m.read(G_REQ_PENDING), m.read(G_REQ_PENDING + 1), m.read(G_REQ_PENDING + 2), m.read(G_REQ_PENDING + 3)];
+        for (k, word) in pending.into_iter().enumerate() {
+            for b in 0..32 {
+                if word & (1 << b) != 0 {
+                    serve(m, net, mb, (k * 32 + b) as u32);
+                }
+            }
+        }
+        for k in 0..4 {
+            m.write(G_REQ_PENDING + k, 0);
+        }
+    });
+}
+
+/// Sends this worker's permanent memory to `requester`: a header and three words
+/// (owner, hierarchy root offset, length), then the memory image itself, both queued
+/// for DMA (never blocking, so it is safe in an interrupt routine).
+fn serve<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, requester: u32) {
+    m.charge(Overhead::Call);
+    let Some(port) = net.port_to(requester) else { m.fault("REQMEM from a node with no route", requester) };
+    let perm = Arena::from_words(load4(m, G_PERM));
+    let image = perm.base();
+    let len = perm.used();
+    let hdr = OBJR_HEADERS + (requester % MAX_NODES as u32) * OBJR_HEADER_WORDS;
+    if m.read(hdr) != 1 {
+        // The previous transfer to this requester is still queued: it has the memory.
+        return;
+    }
+    m.write(hdr, 0);
+    let h = Header::new(requester, MsgType::RemoteObject, net.me, 3 + len);
+    for (i, word) in h.words().into_iter().chain([net.me, m.read(G_OWN_ROOT), len]).enumerate() {
+        m.write(hdr + 1 + i as u32, word);
+    }
+    if !mb.send(m, port, hdr + 1, HEADER_WORDS as u32 + 3, hdr) || !mb.send(m, port, image, len, 0) {
+        m.fault("memory-transfer queue full", requester);
+    }
+}
+
+// ---- interrupt routines ------------------------------------------------------------
+
+fn install<S: Scalar, M: Machine>(m: &mut M) {
+    let h: [c40::machine::Handler<M>; 6] =
+        [cpuint::<S, M, 0>, cpuint::<S, M, 1>, cpuint::<S, M, 2>, cpuint::<S, M, 3>, cpuint::<S, M, 4>, cpuint::<S, M, 5>];
+    for (p, f) in h.into_iter().enumerate() {
+        m.install_handler(Interrupt::IcRdy(p as u8).vector(), f);
+    }
+}
+
+fn read_scalar<S: Scalar, M: Machine>(m: &mut M, port: u8) -> S {
+    let mut w = [0u32; 2];
+    for x in w.iter_mut().take(S::WORDS) {
+        *x = in_word(m, port);
+    }
+    S::from_words(w)
+}
+
+fn read_vec<S: Scalar, M: Machine>(m: &mut M, port: u8) -> Vec3<S> {
+    let x = read_scalar(m, port);
+    let y = read_scalar(m, port);
+    let z = read_scalar(m, port);
+    Vec3 { x, y, z }
+}
+
+/// The ICRDY routine of port `PORT`: the thesis's node `cpuint(port)`.
+fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
+    let net = load_net(m);
+    let mb = Mailbox::at(MAILBOX);
+    let Some(h) = mailbox::receive(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32) else { return };
+    let w = S::WORDS as u32;
+    match h.msg_type() {
+        Some(MsgType::View) => {
+            let from = read_vec::<S, M>(m, PORT);
+            let at = read_vec::<S, M>(m, PORT);
+            let up = read_vec::<S, M>(m, PORT);
+            let angle = read_scalar::<S, M>(m, PORT);
+            let width = in_word(m, PORT);
+            let height = in_word(m, PORT);
+            let bg = read_vec::<S, M>(m, PORT);
+            let nl = in_word(m, PORT);
+            let ns = in_word(m, PORT);
+            let _index = in_word(m, PORT);
+            let _workers = in_word(m, PORT);
+            let mut arena = Arena::new(MEMORY_BASE, MEMORY_END - MEMORY_BASE);
+            let scene = match Scene::create::<S, M>(m, &mut arena, nl, ns, MAX_LEVEL) {
+                Ok(s) => s,
+                Err(e) => fail(m, e),
+            };
+            if let Err(e) = scene.set_view(m, &Camera { from, at, up, angle }, width, height) {
+                fail(m, e);
+            }
+            scene.set_background(m, bg);
+            m.write(G_SCENE, scene.addr);
+            // Stand-ins for the other workers' spaces (filled when their BVs come).
+            let stubs_words = net.nodes * ppds_raytrace::layout::obj::header(w);
+            let stubs = match arena.alloc(stubs_words) {
+                Ok(a) => a,
+                Err(e) => fail(m, Error::OutOfMemory(e)),
+            };
+            m.write(G_STUBS, stubs);
+            // The permanent arena (objects, then the hierarchy over them) and the list
+            // of object addresses share the rest; the cache gets what is left after the
+            // hierarchy is built.
+            let rest = arena.available();
+            let base = arena.base() + arena.used();
+            let list_words = (rest / 16).max(64);
+            let perm = Arena::new(base, rest - list_words);
+            let list = Arena::new(base + rest - list_words, list_words);
+            store4(m, G_PERM, perm.to_words());
+            store4(m, G_LIST, list.to_words());
+            let f = m.read(G_FLAGS);
+            m.write(G_FLAGS, f | FLAG_VIEW);
+        }
+        Some(MsgType::NodeLight) => {
+            let i = in_word(m, PORT);
+            let p = read_vec::<S, M>(m, PORT);
+            if let Some(scene) = open_scene::<S, M>(m) {
+                if let Err(e) = scene.set_light(m, i, p) {
+                    fail(m, e);
+                }
+            }
+        }
+        Some(MsgType::NodeSurface) => {
+            let i = in_word(m, PORT);
+            let color = read_vec::<S, M>(m, PORT);
+            let kd = read_scalar(m, PORT);
+            let ks = read_scalar(m, PORT);
+            let shine = read_scalar(m, PORT);
+            let kt = read_scalar(m, PORT);
+            let ior = read_scalar(m, PORT);
+            if let Some(scene) = open_scene::<S, M>(m) {
+                if let Err(e) = scene.set_surface(m, i, &Surface { color, kd, ks, shine, kt, ior }) {
+                    fail(m, e);
+                }
+            }
+        }
+        Some(MsgType::Object) => receive_object::<S, M>(m, PORT, h.length),
+        Some(MsgType::LastObject) => {
+            let flags = in_word(m, PORT);
+            let frames = in_word(m, PORT);
+            let eps = read_scalar::<S, M>(m, PORT);
+            m.write(G_RUN_FLAGS, flags);
+            m.write(G_FRAMES, frames);
+            if let Some(scene) = open_scene::<S, M>(m) {
+                scene.set_epsilon(m, eps);
+            }
+            let f = m.read(G_FLAGS);
+            m.write(G_FLAGS, f | FLAG_LOBJ);
+        }
+        Some(MsgType::Bv) => {
+            let node = in_word(m, PORT);
+            let mut e = [[S::zero(); 2]; 3];
+            for hi in 0..2 {
+                for axis in e.iter_mut() {
+                    axis[hi] = read_scalar::<S, M>(m, PORT);
+                }
+            }
+            if node >= net.nodes || node == net.me {
+                m.fault("BV from an unknown node", node);
+            }
+            let stubs = m.read(G_STUBS);
+            let mut arena = Arena::new(stubs + node * ppds_raytrace::layout::obj::header(w), ppds_raytrace::layout::obj::header(w));
+            match store_remote::<S, M>(m, &mut arena, node, node, &e) {
+                Ok(stand_in) => {
+                    let t = CACHE_TABLE + node * CACHE_ENTRY;
+                    m.write(t + 3, stand_in.base);
+                    m.write(t + 4, stand_in.root);
+                }
+                Err(err) => fail(m, err),
+            }
+            let n = m.read(G_BV_COUNT);
+            m.write(G_BV_COUNT, n + 1);
+        }
+        Some(MsgType::Pack) => {
+            let t = m.read(G_PACK_TAIL);
+            let slot = PACK_RING + (t % PACK_SLOTS) * 5;
+            for k in 0..5 {
+                let v = in_word(m, PORT);
+                m.write(slot + k, v);
+            }
+            if t.wrapping_sub(m.read(G_PACK_HEAD)) >= PACK_SLOTS {
+                m.fault("more blocks queued than the worker holds", t);
+            }
+            m.write(G_PACK_TAIL, t.wrapping_add(1));
+        }
+        Some(MsgType::Wait) => {}
+        Some(MsgType::Stop) => {
+            let f = m.read(G_FLAGS);
+            m.write(G_FLAGS, f | FLAG_STOP);
+        }
+        Some(MsgType::ReqMem) => {
+            let requester = in_word(m, PORT);
+            if m.read(G_BUILT) == 1 {
+                serve(m, &net, &mb, requester);
+            } else {
+                let k = G_REQ_PENDING + (requester / 32) % 4;
+                let word = m.read(k);
+                m.write(k, word | (1 << (requester % 32)));
+            }
+        }
+        Some(MsgType::RemoteObject) => receive_memory(m, PORT, h.length),
+        _ => m.fault("the worker received a message it does not handle", h.kind),
+    }
+    let _ = w;
+}
+
+fn open_scene<S: Scalar, M: Machine>(m: &mut M) -> Option<Scene> {
+    if m.read(G_FLAGS) & FLAG_VIEW == 0 {
+        m.fault("scene data before the VIEW message", 0);
+    }
+    let addr = m.read(G_SCENE);
+    match Scene::open::<S, M>(m, addr) {
+        Ok(s) => Some(s),
+        Err(e) => fail(m, e),
+    }
+}
+
+/// OBJ: kind, id, surface, the shape's data → a record in the permanent arena, its address
+/// on the list.
+fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: u8, len: u32) {
+    use ppds_raytrace::{store_cone, store_patch, store_polygon, store_sphere};
+    let kind = in_word(m, port);
+    let id = in_word(m, port);
+    let surface = in_word(m, port);
+    let mut perm = Arena::from_words(load4(m, G_PERM));
+    let stored = match MsgType::from_code(kind) {
+        Some(MsgType::Sphere) => {
+            let c = read_vec::<S, M>(m, port);
+            let r = read_scalar(m, port);
+            store_sphere(m, &mut perm, id, surface, c, r)
+        }
+        Some(MsgType::Cone) => {
+            let b = read_vec::<S, M>(m, port);
+            let rb = read_scalar(m, port);
+            let a = read_vec::<S, M>(m, port);
+            let ra = read_scalar(m, port);
+            store_cone(m, &mut perm, id, surface, b, rb, a, ra)
+        }
+        Some(MsgType::Polygon) => {
+            let n = in_word(m, port);
+            let w = S::WORDS as u32;
+            if 4 + n * 3 * w != len {
+                m.fault("polygon message length does not match its vertex count", n);
+            }
+            store_polygon(m, &mut perm, id, surface, n, |m, _| read_vec::<S, M>(m, port))
+        }
+        Some(MsgType::Patch) => {
+            let mut v = [Vec3::zero(); 3];
+            let mut nrm = [Vec3::zero(); 3];
+            for k in 0..3 {
+                v[k] = read_vec::<S, M>(m, port);
+                nrm[k] = read_vec::<S, M>(m, port);
+            }
+            store_patch(m, &mut perm, id, surface, v, nrm)
+        }
+        _ => m.fault("object of an unknown kind", kind),
+    };
+    let addr = match stored {
+        Ok(a) => a,
+        Err(e) => fail(m, e),
+    };
+    store4(m, G_PERM, perm.to_words());
+    let mut list = Arena::from_words(load4(m, G_LIST));
+    let slot = match list.alloc_scratch(1) {
+        Ok(s) => s,
+        Err(e) => fail(m, Error::OutOfMemory(e)),
+    };
+    m.write(slot, addr);
+    store4(m, G_LIST, list.to_words());
+    let n = m.read(G_NOBJ);
+    m.write(G_NOBJ, n + 1);
+}
+
+/// OBJR: owner, root offset, n, then n words of the owner's permanent memory, into the
+/// cache. When the cache is full it is emptied first (every cached memory dropped; the
+/// pixels that need them fetch them again).
+fn receive_memory<M: Machine>(m: &mut M, port: u8, len: u32) {
+    let owner = in_word(m, port);
+    let root = in_word(m, port);
+    let n = in_word(m, port);
+    if n + 3 != len || owner as usize >= MAX_NODES {
+        m.fault("malformed memory transfer", owner);
+    }
+    let base = m.read(G_CACHE_BASE);
+    let mut top = m.read(G_CACHE_TOP);
+    if top + n > MEMORY_END {
+        // Evict everything.
+        for node in 0..MAX_NODES as u32 {
+            let e = CACHE_TABLE + node * CACHE_ENTRY;
+            if m.read(e) == CACHE_LOADED {
+                m.write(e, CACHE_EMPTY);
+            }
+        }
+        top = base;
+        if top + n > MEMORY_END {
+            m.fault("a remote memory is larger than the cache", n);
+        }
+    }
+    for i in 0..n {
+        let v = in_word(m, port);
+        m.write(top + i, v);
+    }
+    let e = CACHE_TABLE + owner * CACHE_ENTRY;
+    m.write(e + 1, top);
+    m.write(e + 2, root);
+    m.write(e, CACHE_LOADED);
+    m.write(G_CACHE_TOP, top + n);
+    m.annotate(note::MEMORY_IN, n);
+}

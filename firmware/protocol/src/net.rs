@@ -1,0 +1,67 @@
+//! What a node knows about the network: its id, the root, and where to send a message
+//! for each node (the route table the thesis's `forward()` and `routing()` used).
+
+/// The largest network the firmware supports (TI's 27-node network and the larger grids
+/// the cost-model sweep uses fit).
+pub const MAX_NODES: usize = 128;
+
+/// A route-table entry meaning "no route" (the node itself, or unreachable).
+pub const NO_ROUTE: u8 = 0xFF;
+
+/// A node's view of the network, burnt into its program (the thesis hard-codes node ids:
+/// "The node ID of each processor in the network is hard-coded", §4.4.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NetConfig {
+    /// This node's id.
+    pub me: u32,
+    /// The root's id.
+    pub root: u32,
+    /// Number of nodes (ids `0..nodes`).
+    pub nodes: u32,
+    /// Comm port to send a message for node `d` on (`NO_ROUTE` for this node).
+    pub routes: [u8; MAX_NODES],
+    /// The root's port to the PC's interface card (`NO_ROUTE` on other nodes).
+    pub pc_port: u8,
+}
+
+impl NetConfig {
+    /// The port towards node `d` (the PC is reached through the root), or `None`.
+    pub fn port_to(&self, d: u32) -> Option<u8> {
+        let d = if d == crate::PC { self.root } else { d };
+        if d == self.me {
+            return if d == self.root && self.pc_port != NO_ROUTE { Some(self.pc_port) } else { None };
+        }
+        match self.routes.get(d as usize) {
+            Some(&p) if p != NO_ROUTE => Some(p),
+            _ => None,
+        }
+    }
+
+    /// The worker ids (every node but the root), in id order.
+    pub fn workers(&self) -> impl Iterator<Item = u32> + '_ {
+        (0..self.nodes).filter(move |&n| n != self.root)
+    }
+
+    /// Number of workers.
+    pub fn worker_count(&self) -> u32 {
+        self.nodes.saturating_sub(1)
+    }
+}
+
+/// Tags of the firmware's trace annotations ([`c40::Machine::annotate`]), for reports.
+pub mod note {
+    /// A frame starts (value: frame number).
+    pub const FRAME_START: u32 = 1;
+    /// A block was traced (value: pixels).
+    pub const BLOCK_TRACED: u32 = 2;
+    /// A remote memory was requested (value: owner node).
+    pub const REQMEM: u32 = 3;
+    /// A remote memory arrived (value: words).
+    pub const MEMORY_IN: u32 = 4;
+    /// The root sent a frame's last block to the PC (value: frame number).
+    pub const FRAME_DONE: u32 = 5;
+    /// Words of local memory in use after loading the scene (value: words).
+    pub const MEMORY_USED: u32 = 6;
+    /// A pixel was traced again after a remote memory arrived (value: 1).
+    pub const RETRACE: u32 = 7;
+}
