@@ -214,6 +214,37 @@ fn the_layout_is_as_documented() {
 }
 
 #[test]
+fn the_crc_matches_a_bit_by_bit_one_at_every_length() {
+    fn slow(bytes: &[u8]) -> u32 {
+        let mut c = !0u32;
+        for &b in bytes {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+    let data: Vec<u8> = (0..100u32)
+        .map(|i| (i.wrapping_mul(0x9E37_79B9) >> 13) as u8)
+        .collect();
+    for n in 0..data.len() {
+        assert_eq!(file::crc32(&data[..n]), slow(&data[..n]), "length {n}");
+    }
+    for e in all_kinds() {
+        assert_eq!(
+            Record::encode(&e),
+            Record::from_event(&e).to_bytes(),
+            "{e:?}"
+        );
+    }
+}
+
+#[test]
 fn the_same_events_give_the_same_bytes() {
     assert_eq!(
         encoded(&header(), &all_kinds()),

@@ -397,3 +397,65 @@ impl SignalLink {
         self.creq_rise = None;
     }
 }
+
+/// One end of a link at a quiet cycle, for [`SignalLink::resume`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct QuietEnd {
+    /// The output FIFO, oldest word first.
+    pub output: Vec<u32>,
+    /// The input FIFO, oldest word first.
+    pub input: Vec<u32>,
+    /// ICH.
+    pub input_halted: bool,
+    /// OCH.
+    pub output_halted: bool,
+    /// Nothing is attached ([`SignalLink::set_absent`]).
+    pub absent: bool,
+}
+
+impl SignalLink {
+    /// A link resumed at the first tick of cycle `at` from a *quiet* state: no word on the
+    /// bus, no handover under way, `owner` holding the token, the FIFOs and halt bits as
+    /// `ends` give them (actions before `at` applied, none at or after it), and CREQ
+    /// asserted since cycle `creq_since` if it is (only possible while the owner is absent:
+    /// a present owner grants a request as soon as its bus is free). From there it steps
+    /// exactly as a link run from reset would, so a waveform window late in a long run
+    /// need not replay the run's start. Words already in an input FIFO are dated `at`.
+    pub fn resume(
+        timing: LinkTiming,
+        record_edges: bool,
+        at: Cycle,
+        owner: End,
+        ends: [QuietEnd; 2],
+        creq_since: Option<Cycle>,
+    ) -> SignalLink {
+        let mut link = SignalLink::new(timing, record_edges);
+        for (s, q) in link.ends.iter_mut().zip(ends) {
+            s.out = q.output.into_iter().collect();
+            s.inp = q.input.into_iter().map(|v| (v, at)).collect();
+            s.ich = q.input_halted;
+            s.och = q.output_halted;
+            s.absent = q.absent;
+        }
+        link.owner = owner;
+        link.creq_rise = creq_since.map(|c| c.min(at.saturating_sub(1)) * TICKS_PER_CYCLE);
+        link.tick = at * TICKS_PER_CYCLE;
+        link
+    }
+
+    /// The end holding the token at the frontier (during a handover: the granting end).
+    pub fn owner(&self) -> End {
+        self.owner
+    }
+
+    /// Takes the line changes recorded so far; recording goes on (so a long replay can
+    /// keep only the edges it needs).
+    pub fn take_edges(&mut self) -> Vec<Edge> {
+        std::mem::take(&mut self.edges)
+    }
+
+    /// Takes the events so far.
+    pub fn take_events(&mut self) -> Vec<LinkEvent> {
+        std::mem::take(&mut self.events)
+    }
+}

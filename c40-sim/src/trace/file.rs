@@ -125,8 +125,10 @@ const _: () = assert!(RECORD_BYTES == 40);
 
 // ---- CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320) ----------------------------
 
-const CRC_TABLE: [u32; 256] = {
-    let mut t = [0u32; 256];
+/// Tables for CRC-32 eight bytes at a time ("slicing by 8"): `CRC_TABLES[0]` is the
+/// byte-at-a-time table, `CRC_TABLES[k][i]` the CRC of byte `i` followed by `k` zero bytes.
+static CRC_TABLES: [[u32; 256]; 8] = {
+    let mut t = [[0u32; 256]; 8];
     let mut i = 0;
     while i < 256 {
         let mut c = i as u32;
@@ -139,15 +141,39 @@ const CRC_TABLE: [u32; 256] = {
             };
             k += 1;
         }
-        t[i] = c;
+        t[0][i] = c;
         i += 1;
+    }
+    let mut k = 1;
+    while k < 8 {
+        let mut i = 0;
+        while i < 256 {
+            let prev = t[k - 1][i];
+            t[k][i] = (prev >> 8) ^ t[0][(prev & 0xFF) as usize];
+            i += 1;
+        }
+        k += 1;
     }
     t
 };
 
 fn crc_update(mut crc: u32, bytes: &[u8]) -> u32 {
-    for &b in bytes {
-        crc = CRC_TABLE[((crc ^ b as u32) & 0xFF) as usize] ^ (crc >> 8);
+    let t = &CRC_TABLES;
+    let mut chunks = bytes.chunks_exact(8);
+    for c in &mut chunks {
+        let lo = crc ^ u32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+        let hi = u32::from_le_bytes([c[4], c[5], c[6], c[7]]);
+        crc = t[7][(lo & 0xFF) as usize]
+            ^ t[6][((lo >> 8) & 0xFF) as usize]
+            ^ t[5][((lo >> 16) & 0xFF) as usize]
+            ^ t[4][(lo >> 24) as usize]
+            ^ t[3][(hi & 0xFF) as usize]
+            ^ t[2][((hi >> 8) & 0xFF) as usize]
+            ^ t[1][((hi >> 16) & 0xFF) as usize]
+            ^ t[0][(hi >> 24) as usize];
+    }
+    for &b in chunks.remainder() {
+        crc = t[0][((crc ^ b as u32) & 0xFF) as usize] ^ (crc >> 8);
     }
     crc
 }
@@ -171,6 +197,12 @@ fn end_bit(e: End) -> u8 {
 impl Record {
     /// The record of an event, checksum included.
     pub fn from_event(e: &TraceEvent) -> Record {
+        let mut r = Record::from_fields(e);
+        r.crc = r.checksum();
+        r
+    }
+
+    fn from_fields(e: &TraceEvent) -> Record {
         let mut r = Record::default();
         match *e {
             TraceEvent::LinkAction {
@@ -285,7 +317,6 @@ impl Record {
                 r.t0 = cycle;
             }
         }
-        r.crc = r.checksum();
         r
     }
 
@@ -336,9 +367,17 @@ impl Record {
 
     /// The checksum the record should carry: CRC-32 of its bytes 0–11 and 16–39.
     pub fn checksum(&self) -> u32 {
-        let bytes = Record { crc: 0, ..*self }.to_bytes();
-        let c = crc_update(!0, &bytes[..12]);
-        !crc_update(c, &bytes[16..])
+        bytes_checksum(&self.to_bytes())
+    }
+
+    /// The file bytes of an event's record, checksum included (one copy, no checks).
+    pub fn encode(e: &TraceEvent) -> [u8; RECORD_BYTES] {
+        let mut r = Record::from_fields(e);
+        r.crc = 0;
+        let mut b = r.to_bytes();
+        let crc = bytes_checksum(&b);
+        b[12..16].copy_from_slice(&crc.to_le_bytes());
+        b
     }
 
     /// The event of a record, checked against the header: every field in range, every
@@ -557,6 +596,11 @@ impl Record {
     }
 }
 
+/// CRC-32 of record bytes 0–11 and 16–39 (the checksum field itself left out).
+fn bytes_checksum(b: &[u8; RECORD_BYTES]) -> u32 {
+    !crc_update(crc_update(!0, &b[..12]), &b[16..])
+}
+
 fn kind_name(k: u8) -> &'static str {
     match k {
         kind::LINK_ACTION => "link action",
@@ -633,7 +677,7 @@ pub fn write_trace<'a, W: Write>(
     w.write_all(&h)?;
     let mut n = 0u64;
     for e in events {
-        w.write_all(&Record::from_event(e).to_bytes())?;
+        w.write_all(&Record::encode(e))?;
         n += 1;
     }
     w.write_all(&Record::end(n).to_bytes())?;
@@ -1461,7 +1505,7 @@ fn writer_thread<W: Write>(
                     write(&encode_header(&TraceHeader::default()), &mut error);
                 }
                 for e in &v {
-                    write(&Record::from_event(e).to_bytes(), &mut error);
+                    write(&Record::encode(e), &mut error);
                     events += 1;
                 }
                 v.clear();
