@@ -6,3 +6,4 @@ pub mod nff;
 pub mod reference;
 pub mod scene;
 pub mod spd;
+pub mod trace;

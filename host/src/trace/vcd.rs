@@ -1,0 +1,927 @@
+//! `ppds trace vcd`: edge-level waveforms of the comm ports for GTKWave and Surfer.
+//!
+//! The trace holds what each end of each link *did* (FIFO writes, reads, halt bits, at
+//! whole cycles) and the words and handovers that resulted. The edges of CREQ, CACK,
+//! CSTRB, CRDY and the data lines are not in it: they come from the signal-level
+//! reference model ([`SignalLink`]) re-run on the recorded actions, for the chosen links
+//! and the chosen window only. A window late in a long run does not replay the run from
+//! reset: the link is resumed at the latest *quiet* cycle at or before the window (no
+//! word on the bus, no handover under way) from the state the recorded events give at
+//! that cycle ([`SignalLink::resume`]). The words and handovers of the re-run are compared
+//! with the recorded ones; the count of differences is written into the VCD's comments
+//! and returned (0 for every run at the reference quantum).
+//!
+//! # What the file holds (timescale 1 ns; a cycle is 40 ns, a model tick 10 ns)
+//! ```text
+//! node<N>                         one scope per node with a chosen port
+//!   port<P>                       one scope per chosen link end
+//!     CREQ CACK CSTRB CRDY        the link's lines (1 = asserted), shared by both ends
+//!     data [7:0]                  the eight data lines (x until a byte is driven)
+//!     token                       1 while this end holds the token
+//!     in_level [3:0]              words in this end's input FIFO (0–8)
+//!     out_level [3:0]             words in this end's output FIFO (0–8)
+//! device<D>                       a device (the PC's interface card) on a chosen link
+//!   link<L>                       the same signals for the device's end
+//! printer                         the PC's printer port, from the recorded bytes
+//!   strobe busy to_board data [7:0]
+//! ```
+
+use super::{each_event, end_label, event_end, ExportError, TraceReader, NS_PER_CYCLE};
+use c40_sim::commport::signal::{Edge, Line, QuietEnd, SignalLink, TICKS_PER_CYCLE};
+use c40_sim::commport::{Action, End, LinkEvent, LinkTiming};
+use c40_sim::interconnect::Attach;
+use c40_sim::trace::{TraceEvent, TraceHeader};
+use c40_sim::Cycle;
+use std::collections::VecDeque;
+use std::io::{Read, Seek, Write};
+use vcd::{IdCode, ReferenceIndex, SimulationCommand, TimescaleUnit, Value, VarType};
+
+/// Nanoseconds per model tick.
+const NS_PER_TICK: u64 = NS_PER_CYCLE / TICKS_PER_CYCLE;
+
+/// The longest stretch of cycles one link is re-run over (about 12 emulated hours): a
+/// guard against windows no one could look at, and against overflow.
+pub const MAX_REPLAY_CYCLES: Cycle = 1 << 40;
+
+/// Cycles replayed between two takes of the model's edges (bounds memory on long replays).
+const CHUNK_CYCLES: Cycle = 1 << 16;
+
+/// What to put into the VCD.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct VcdOptions {
+    /// Only these nodes' ports (`--nodes`); `None` for all.
+    pub nodes: Option<Vec<usize>>,
+    /// Only these port numbers (`--ports`); `None` for all.
+    pub ports: Option<Vec<u8>>,
+    /// First cycle of the window (`--from`).
+    pub from: Cycle,
+    /// Last cycle of the window (`--to`); `None` for the end of the trace.
+    pub to: Option<Cycle>,
+    /// Include the printer-port scope when the trace has printer-port bytes.
+    pub printer: bool,
+    /// Re-run every chosen link from reset instead of from its latest quiet cycle before
+    /// the window (slower; the result is the same — a check of the resumption).
+    pub from_reset: bool,
+}
+
+impl Default for VcdOptions {
+    fn default() -> Self {
+        VcdOptions {
+            nodes: None,
+            ports: None,
+            from: 0,
+            to: None,
+            printer: true,
+            from_reset: false,
+        }
+    }
+}
+
+/// What one link's re-run gave.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LinkStats {
+    /// The link.
+    pub link: usize,
+    /// The cycle the model started from (0: reset).
+    pub resumed_at: Cycle,
+    /// The timing the model ran with (from the recorded words and handovers).
+    pub timing: LinkTiming,
+    /// Line changes written in the window.
+    pub edges: u64,
+    /// Words the re-run completed from `resumed_at` to the window's end.
+    pub words: u64,
+    /// Words and handovers of the re-run that differ from the recorded ones (or are
+    /// missing from either).
+    pub mismatches: u64,
+}
+
+/// What [`write_vcd`] wrote.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct VcdStats {
+    /// The window, in cycles (inclusive).
+    pub from: Cycle,
+    /// The window's last cycle.
+    pub to: Cycle,
+    /// Each modelled link.
+    pub links: Vec<LinkStats>,
+    /// Printer-port bytes drawn.
+    pub printer_bytes: u64,
+}
+
+/// Writes the VCD of the trace in `reader` to `out` (`ppds trace vcd`).
+///
+/// # Errors
+/// An unreadable trace, a window that ends before it starts or is too long to model, a
+/// link whose recorded timing the model cannot run, or a failing `out`.
+pub fn write_vcd<R: Read + Seek, W: Write>(
+    reader: &mut TraceReader<R>,
+    opts: &VcdOptions,
+    out: W,
+) -> Result<VcdStats, ExportError> {
+    let header = reader.header().clone();
+    let selected = |a: &Attach| match *a {
+        Attach::Node { node, port } => {
+            opts.nodes.as_ref().is_none_or(|n| n.contains(&node))
+                && opts.ports.as_ref().is_none_or(|p| p.contains(&port))
+        }
+        _ => false,
+    };
+    let chosen: Vec<usize> = (0..header.links.len())
+        .filter(|&l| header.links[l].iter().any(selected))
+        .collect();
+    let mut slot = vec![usize::MAX; header.links.len()];
+    for (i, &l) in chosen.iter().enumerate() {
+        slot[l] = i;
+    }
+
+    // Pass 1: the trace's end, each chosen link's timing, last activity and latest quiet
+    // cycle at or before the window.
+    let from = opts.from;
+    let mut scans: Vec<Scan> = chosen.iter().map(|_| Scan::default()).collect();
+    let mut trace_end = 0;
+    let mut printer = Vec::new();
+    each_event(reader, |e| {
+        trace_end = trace_end.max(event_end(e));
+        match *e {
+            TraceEvent::Word { link, word } if slot[link] != usize::MAX => {
+                let s = &mut scans[slot[link]];
+                s.interval(word.start, word.complete, from);
+                s.word_cycles.get_or_insert(word.complete - word.proceed);
+                s.last = s.last.max(word.complete);
+            }
+            TraceEvent::Handover { link, handover } if slot[link] != usize::MAX => {
+                let s = &mut scans[slot[link]];
+                s.interval(handover.granted, handover.complete, from);
+                s.handover_cycles
+                    .get_or_insert(handover.complete - handover.granted);
+                s.last = s.last.max(handover.complete);
+            }
+            TraceEvent::LinkAction { link, cycle, .. } if slot[link] != usize::MAX => {
+                let s = &mut scans[slot[link]];
+                s.last = s.last.max(cycle);
+            }
+            TraceEvent::PrinterByte {
+                to_board,
+                byte,
+                start,
+                end,
+            } if opts.printer => {
+                if end >= from {
+                    printer.push((start, end, to_board, byte));
+                }
+            }
+            _ => {}
+        }
+    })?;
+    // The window ends with the trace: the run moved nothing after its last event.
+    let to = opts.to.unwrap_or(trace_end).min(trace_end.max(from));
+    if to < from {
+        return Err(ExportError::Options(format!(
+            "the window ends (cycle {to}) before it starts (cycle {from})"
+        )));
+    }
+    let timings = chosen
+        .iter()
+        .zip(&scans)
+        .map(|(&l, s)| link_timing(&header, l, s))
+        .collect::<Result<Vec<_>, _>>()?;
+
+    // Pass 2: each link's state at its quiet cycle and its actions from there on; links
+    // whose state turns out inconsistent are done again from reset.
+    let mut starts: Vec<Cycle> = scans
+        .iter()
+        .map(|s| if opts.from_reset { 0 } else { s.quiet(from) })
+        .collect();
+    let mut folds = fold_pass(reader, &slot, &starts, to)?;
+    let redo: Vec<usize> = (0..chosen.len())
+        .filter(|&i| starts[i] != 0 && !folds[i].consistent(&header.links[chosen[i]]))
+        .collect();
+    if !redo.is_empty() {
+        for &i in &redo {
+            starts[i] = 0;
+        }
+        let again = fold_pass(reader, &slot, &starts, to)?;
+        for (i, f) in again.into_iter().enumerate() {
+            if redo.contains(&i) {
+                folds[i] = f;
+            }
+        }
+    }
+
+    // The vars: the shared lines of each link, then each shown end's own.
+    let mut sheet = Sheet::default();
+    let mut models = Vec::with_capacity(chosen.len());
+    for &l in &chosen {
+        let lines = [
+            sheet.var(1, Val::Bit(0)),
+            sheet.var(1, Val::Bit(0)),
+            sheet.var(1, Val::Bit(0)),
+            sheet.var(1, Val::Bit(0)),
+            sheet.var(8, Val::Unknown),
+        ];
+        let ends = [End::A, End::B].map(|e| {
+            let shown = match header.links[l][e.index()] {
+                Attach::Node { .. } => selected(&header.links[l][e.index()]),
+                Attach::Device(_) => true,
+                Attach::Absent => false,
+            };
+            shown.then(|| EndVars {
+                token: sheet.var(1, Val::Bit(0)),
+                in_level: sheet.var(4, Val::Num(0)),
+                out_level: sheet.var(4, Val::Num(0)),
+            })
+        });
+        models.push(LinkVars {
+            link: l,
+            lines,
+            ends,
+        });
+    }
+    let printer_vars = (!printer.is_empty()).then(|| PrinterVars {
+        strobe: sheet.var(1, Val::Bit(0)),
+        busy: sheet.var(1, Val::Bit(0)),
+        to_board: sheet.var(1, Val::Bit(0)),
+        data: sheet.var(8, Val::Unknown),
+    });
+
+    // Re-run each link and collect its changes.
+    let from_ns = from.saturating_mul(NS_PER_CYCLE);
+    let mut stats = VcdStats {
+        from,
+        to,
+        links: Vec::new(),
+        printer_bytes: 0,
+    };
+    for (i, m) in models.iter().enumerate() {
+        let st = replay(&mut sheet, m, &folds[i], timings[i], &header, to)?;
+        stats.links.push(st);
+    }
+    if let Some(p) = &printer_vars {
+        printer.retain(|&(start, _, _, _)| start <= to);
+        printer.sort_unstable();
+        stats.printer_bytes = printer.len() as u64;
+        for &(start, end, to_board, byte) in &printer {
+            let s = start.saturating_mul(NS_PER_CYCLE);
+            let e = end.saturating_mul(NS_PER_CYCLE).max(s.saturating_add(20));
+            let pulse = ((e - s) / 2).clamp(10, 1000);
+            sheet.change(s, p.data, Val::Num(byte as u32));
+            sheet.change(s, p.to_board, Val::Bit(to_board as u8));
+            sheet.change(s, p.strobe, Val::Bit(1));
+            sheet.change(s, p.busy, Val::Bit(1));
+            sheet.change(s + pulse, p.strobe, Val::Bit(0));
+            sheet.change(e, p.busy, Val::Bit(0));
+        }
+    }
+
+    // Write.
+    let end_ns = to.saturating_add(1).saturating_mul(NS_PER_CYCLE);
+    let mut w = vcd::Writer::new(out);
+    w.version(concat!("ppds trace vcd ", env!("CARGO_PKG_VERSION")))?;
+    w.comment(&format!(
+        "seed {}; window cycles {from}..={to}; 1 cycle = {NS_PER_CYCLE} ns; CREQ/CACK/CSTRB/CRDY/data from the signal-level link model re-run on the recorded port actions",
+        header.seed
+    ))?;
+    for (k, v) in &header.config {
+        w.comment(&format!("config {k} = {v}"))?;
+    }
+    for s in &stats.links {
+        let [a, b] = header.links[s.link];
+        w.comment(&format!(
+            "link {} ({} <-> {}): {}; word {} cycles, handover {} cycles; {} words re-run, {} differ from the recording",
+            s.link,
+            end_label(&a),
+            end_label(&b),
+            if s.resumed_at == 0 { "modelled from reset".to_string() } else { format!("resumed at quiet cycle {}", s.resumed_at) },
+            s.timing.word_cycles,
+            s.timing.handover_cycles,
+            s.words,
+            s.mismatches
+        ))?;
+    }
+    w.timescale(1, TimescaleUnit::NS)?;
+    let defined = define_scopes(&mut w, &header, &models, &printer_vars, &sheet)?;
+    w.enddefinitions()?;
+    let written = sheet.write(&mut w, &defined, from_ns, end_ns)?;
+    for (s, n) in stats.links.iter_mut().zip(written.per_link(&models)) {
+        s.edges = n;
+    }
+    w.flush()?;
+    Ok(stats)
+}
+
+// ---- pass 1: the quiet cycle ------------------------------------------------------------
+
+#[derive(Clone, Debug, Default)]
+struct Scan {
+    /// Latest end of a bus interval that started before the window.
+    covered_to: Cycle,
+    /// Latest uncovered cycle found before the last interval.
+    best: Cycle,
+    word_cycles: Option<Cycle>,
+    handover_cycles: Option<Cycle>,
+    /// Latest time of the link's activity.
+    last: Cycle,
+}
+
+impl Scan {
+    /// A bus interval: a word occupies the bus at cycles `start+1 ..= complete` as seen
+    /// before each cycle's first tick; a handover at `granted+1 ..= complete`.
+    fn interval(&mut self, s: Cycle, e: Cycle, from: Cycle) {
+        if s >= from {
+            return;
+        }
+        if s > self.covered_to {
+            self.best = self.best.max(s);
+        }
+        self.covered_to = self.covered_to.max(e);
+    }
+
+    fn quiet(&self, from: Cycle) -> Cycle {
+        if from > self.covered_to {
+            from
+        } else {
+            self.best
+        }
+    }
+}
+
+fn link_timing(header: &TraceHeader, l: usize, s: &Scan) -> Result<LinkTiming, ExportError> {
+    let config = |k: &str| {
+        header
+            .config
+            .iter()
+            .find(|(key, _)| key == k)
+            .and_then(|(_, v)| v.trim().parse().ok())
+    };
+    let d = LinkTiming::default();
+    let t = LinkTiming {
+        word_cycles: s
+            .word_cycles
+            .or_else(|| config("link.word_cycles"))
+            .unwrap_or(d.word_cycles),
+        handover_cycles: s
+            .handover_cycles
+            .or_else(|| config("link.handover_cycles"))
+            .unwrap_or(d.handover_cycles),
+    };
+    t.validate().map_err(|e| {
+        ExportError::Options(format!(
+            "link {l}: the recorded timing cannot be modelled: {e}"
+        ))
+    })?;
+    Ok(t)
+}
+
+// ---- pass 2: the state at the quiet cycle ------------------------------------------------
+
+#[derive(Clone, Debug, Default)]
+struct Fold {
+    start: Cycle,
+    out: [VecDeque<u32>; 2],
+    out_pops: [u64; 2],
+    inp: [VecDeque<u32>; 2],
+    in_pops: [u64; 2],
+    halts: [(bool, bool); 2],
+    owner: Option<(Cycle, End)>,
+    last_word: Option<(Cycle, u32)>,
+    /// A word or handover under way at `start`.
+    covered: bool,
+    /// A recorded word or handover starts at or after `start`.
+    later_bus: bool,
+    /// Actions at `start ..= to`, per end.
+    actions: [Vec<(Cycle, Action)>; 2],
+    /// The recorded words and handovers that complete at `start ..= to`.
+    recorded: Vec<LinkEvent>,
+}
+
+impl Fold {
+    fn settle(&mut self) {
+        for e in 0..2 {
+            while self.out_pops[e] > 0 && self.out[e].pop_front().is_some() {
+                self.out_pops[e] -= 1;
+            }
+            while self.in_pops[e] > 0 && self.inp[e].pop_front().is_some() {
+                self.in_pops[e] -= 1;
+            }
+        }
+    }
+
+    fn owner(&self) -> End {
+        self.owner.map_or(End::A, |(_, e)| e)
+    }
+
+    /// Whether the state is one the model can resume from.
+    fn consistent(&self, ends: &[Attach; 2]) -> bool {
+        if self.covered || self.out_pops.iter().chain(&self.in_pops).any(|&p| p > 0) {
+            return false;
+        }
+        let sendable = |e: End| {
+            ends[e.index()] != Attach::Absent
+                && !self.halts[e.index()].1
+                && !self.out[e.index()].is_empty()
+        };
+        let owner = self.owner();
+        // A word on the bus stays at the head of its sender's output FIFO until it
+        // completes; one that never completes in the recording has no event, but then no
+        // later word or handover does either.
+        if ends[owner.index()] != Attach::Absent
+            && !self.out[owner.index()].is_empty()
+            && !self.later_bus
+        {
+            return false;
+        }
+        // A present owner with a word it may send would have put it on the bus (a word the
+        // recording ends before completing: no event shows it), and one with a pending
+        // request would have granted it already.
+        ends[owner.index()] == Attach::Absent || !(sendable(owner) || sendable(owner.other()))
+    }
+
+    fn creq_since(&self, ends: &[Attach; 2]) -> Option<Cycle> {
+        let req = self.owner().other();
+        let sendable = ends[req.index()] != Attach::Absent
+            && !self.halts[req.index()].1
+            && !self.out[req.index()].is_empty();
+        (sendable && self.start > 0).then(|| self.start - 1)
+    }
+}
+
+fn fold_pass<R: Read + Seek>(
+    reader: &mut TraceReader<R>,
+    slot: &[usize],
+    starts: &[Cycle],
+    to: Cycle,
+) -> Result<Vec<Fold>, ExportError> {
+    let mut folds: Vec<Fold> = starts
+        .iter()
+        .map(|&s| Fold {
+            start: s,
+            ..Fold::default()
+        })
+        .collect();
+    each_event(reader, |e| match *e {
+        TraceEvent::LinkAction {
+            link,
+            end,
+            cycle,
+            action,
+        } if slot[link] != usize::MAX => {
+            let f = &mut folds[slot[link]];
+            let i = end.index();
+            if cycle < f.start {
+                match action {
+                    Action::Write(v) => f.out[i].push_back(v),
+                    Action::Read => f.in_pops[i] += 1,
+                    Action::Halt { input, output } => f.halts[i] = (input, output),
+                }
+                f.settle();
+            } else if cycle <= to {
+                f.actions[i].push((cycle, action));
+            }
+        }
+        TraceEvent::Word { link, word } if slot[link] != usize::MAX => {
+            let f = &mut folds[slot[link]];
+            if word.complete < f.start {
+                f.out_pops[word.from.index()] += 1;
+                f.inp[word.from.other().index()].push_back(word.value);
+                f.settle();
+                if f.last_word.is_none_or(|(c, _)| word.complete >= c) {
+                    f.last_word = Some((word.complete, word.value));
+                }
+            } else {
+                if word.start < f.start {
+                    f.covered = true;
+                } else {
+                    f.later_bus = true;
+                }
+                if word.complete <= to {
+                    f.recorded.push(LinkEvent::Word(word));
+                }
+            }
+        }
+        TraceEvent::Handover { link, handover } if slot[link] != usize::MAX => {
+            let f = &mut folds[slot[link]];
+            if handover.complete < f.start {
+                if f.owner.is_none_or(|(c, _)| handover.complete >= c) {
+                    f.owner = Some((handover.complete, handover.to));
+                }
+            } else {
+                if handover.granted < f.start {
+                    f.covered = true;
+                } else {
+                    f.later_bus = true;
+                }
+                if handover.complete <= to {
+                    f.recorded.push(LinkEvent::Handover(handover));
+                }
+            }
+        }
+        _ => {}
+    })?;
+    for f in &mut folds {
+        for a in &mut f.actions {
+            a.sort_by_key(|&(c, _)| c);
+        }
+    }
+    Ok(folds)
+}
+
+// ---- the re-run -------------------------------------------------------------------------
+
+struct EndVars {
+    token: usize,
+    in_level: usize,
+    out_level: usize,
+}
+
+struct LinkVars {
+    link: usize,
+    /// CREQ, CACK, CSTRB, CRDY, data.
+    lines: [usize; 5],
+    ends: [Option<EndVars>; 2],
+}
+
+struct PrinterVars {
+    strobe: usize,
+    busy: usize,
+    to_board: usize,
+    data: usize,
+}
+
+fn replay(
+    sheet: &mut Sheet,
+    m: &LinkVars,
+    f: &Fold,
+    timing: LinkTiming,
+    header: &TraceHeader,
+    run_to: Cycle,
+) -> Result<LinkStats, ExportError> {
+    let ends = header.links[m.link];
+    let start = f.start;
+    if run_to >= start && run_to - start > MAX_REPLAY_CYCLES {
+        return Err(ExportError::Options(format!(
+            "link {}: cycles {start} to {run_to} are too many to model edge by edge (more than {MAX_REPLAY_CYCLES}): choose a window with --from and --to",
+            m.link
+        )));
+    }
+    let mut link = if start == 0 {
+        let mut l = SignalLink::new(timing, true);
+        for e in [End::A, End::B] {
+            if ends[e.index()] == Attach::Absent {
+                l.set_absent(e);
+            }
+        }
+        l
+    } else {
+        let q = [End::A, End::B].map(|e| QuietEnd {
+            output: f.out[e.index()].iter().copied().collect(),
+            input: f.inp[e.index()].iter().copied().collect(),
+            input_halted: f.halts[e.index()].0,
+            output_halted: f.halts[e.index()].1,
+            absent: ends[e.index()] == Attach::Absent,
+        });
+        SignalLink::resume(timing, true, start, f.owner(), q, f.creq_since(&ends))
+    };
+    // The state at the start: lines, levels, token.
+    let at = start.saturating_mul(NS_PER_CYCLE);
+    let creq = f.creq_since(&ends).is_some() as u8;
+    sheet.change(at, m.lines[0], Val::Bit(creq));
+    for v in &m.lines[1..4] {
+        sheet.change(at, *v, Val::Bit(0));
+    }
+    sheet.change(
+        at,
+        m.lines[4],
+        f.last_word.map_or(Val::Unknown, |(_, w)| Val::Num(w >> 24)),
+    );
+    let mut level = [[0i64; 2]; 2]; // [end][in, out]
+    let owner = f.owner();
+    for e in [End::A, End::B] {
+        level[e.index()] = [f.inp[e.index()].len() as i64, f.out[e.index()].len() as i64];
+        if let Some(v) = &m.ends[e.index()] {
+            sheet.change(at, v.token, Val::Bit((owner == e) as u8));
+            sheet.change(at, v.in_level, Val::level(level[e.index()][0]));
+            sheet.change(at, v.out_level, Val::level(level[e.index()][1]));
+        }
+    }
+    // Level changes from the actions (at their cycle, before the link reacts).
+    let mut level_changes: Vec<(Cycle, u8, End, usize, i64)> = Vec::new();
+    for e in [End::A, End::B] {
+        for &(c, a) in &f.actions[e.index()] {
+            if c > run_to {
+                break;
+            }
+            match a {
+                Action::Write(_) => level_changes.push((c, 0, e, 1, 1)),
+                Action::Read => level_changes.push((c, 0, e, 0, -1)),
+                Action::Halt { .. } => {}
+            }
+            link.submit(e, c, a);
+        }
+    }
+    // Step the model in chunks, keeping the edges and events as they come.
+    let mut rerun: Vec<LinkEvent> = Vec::new();
+    let mut token_changes: Vec<(Cycle, End)> = Vec::new();
+    let mut t = start;
+    if run_to >= start {
+        loop {
+            let stop = run_to.min(t.saturating_add(CHUNK_CYCLES - 1));
+            link.process_through(stop);
+            for Edge {
+                tick, line, value, ..
+            } in link.take_edges()
+            {
+                let v = match line {
+                    Line::Creq => (m.lines[0], Val::Bit(value)),
+                    Line::Cack => (m.lines[1], Val::Bit(value)),
+                    Line::Cstrb => (m.lines[2], Val::Bit(value)),
+                    Line::Crdy => (m.lines[3], Val::Bit(value)),
+                    Line::Data => (m.lines[4], Val::Num(value as u32)),
+                };
+                sheet.change(tick.saturating_mul(NS_PER_TICK), v.0, v.1);
+            }
+            for ev in link.take_events() {
+                match ev {
+                    LinkEvent::Word(w) => {
+                        level_changes.push((w.complete, 1, w.from, 1, -1));
+                        level_changes.push((w.complete, 1, w.from.other(), 0, 1));
+                    }
+                    LinkEvent::Handover(h) => token_changes.push((h.complete, h.to)),
+                }
+                rerun.push(ev);
+            }
+            if stop >= run_to {
+                break;
+            }
+            t = stop + 1;
+        }
+    }
+    level_changes.sort_by_key(|&(c, order, ..)| (c, order));
+    for (c, _, e, which, d) in level_changes {
+        let l = &mut level[e.index()][which];
+        *l += d;
+        if let Some(v) = &m.ends[e.index()] {
+            let var = if which == 0 { v.in_level } else { v.out_level };
+            sheet.change(c.saturating_mul(NS_PER_CYCLE), var, Val::level(*l));
+        }
+    }
+    for (c, to) in token_changes {
+        for e in [End::A, End::B] {
+            if let Some(v) = &m.ends[e.index()] {
+                sheet.change(
+                    c.saturating_mul(NS_PER_CYCLE),
+                    v.token,
+                    Val::Bit((e == to) as u8),
+                );
+            }
+        }
+    }
+    // Compare with the recording.
+    let recorded: Vec<&LinkEvent> = f
+        .recorded
+        .iter()
+        .filter(|e| complete_of(e) <= run_to)
+        .collect();
+    rerun.retain(|e| complete_of(e) <= run_to);
+    let same = rerun.iter().zip(&recorded).filter(|(a, b)| a == *b).count();
+    let mismatches = (rerun.len().max(recorded.len()) - same) as u64;
+    let words = rerun
+        .iter()
+        .filter(|e| matches!(e, LinkEvent::Word(_)))
+        .count() as u64;
+    Ok(LinkStats {
+        link: m.link,
+        resumed_at: start,
+        timing,
+        edges: 0,
+        words,
+        mismatches,
+    })
+}
+
+fn complete_of(e: &LinkEvent) -> Cycle {
+    match e {
+        LinkEvent::Word(w) => w.complete,
+        LinkEvent::Handover(h) => h.complete,
+    }
+}
+
+// ---- the vars and their changes ----------------------------------------------------------
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Val {
+    Bit(u8),
+    Num(u32),
+    Unknown,
+}
+
+impl Val {
+    fn level(n: i64) -> Val {
+        Val::Num(n.clamp(0, 15) as u32)
+    }
+}
+
+#[derive(Default)]
+struct Sheet {
+    /// Width and initial value of each var.
+    vars: Vec<(u32, Val)>,
+    /// (ns, sequence, var, value).
+    changes: Vec<(u64, u64, usize, Val)>,
+}
+
+struct Written {
+    per_var: Vec<u64>,
+}
+
+impl Written {
+    /// Line changes written per link (its shared lines only).
+    fn per_link(&self, models: &[LinkVars]) -> Vec<u64> {
+        models
+            .iter()
+            .map(|m| m.lines.iter().map(|&v| self.per_var[v]).sum())
+            .collect()
+    }
+}
+
+impl Sheet {
+    fn var(&mut self, width: u32, init: Val) -> usize {
+        self.vars.push((width, init));
+        self.vars.len() - 1
+    }
+
+    fn change(&mut self, ns: u64, var: usize, v: Val) {
+        let seq = self.changes.len() as u64;
+        self.changes.push((ns, seq, var, v));
+    }
+
+    /// Folds the changes before `from_ns` into the initial values, dumps those at
+    /// `from_ns`, then writes every later change up to `end_ns` (one value per var per
+    /// timestamp, only real changes).
+    fn write<W: Write>(
+        &mut self,
+        w: &mut vcd::Writer<W>,
+        defined: &[bool],
+        from_ns: u64,
+        end_ns: u64,
+    ) -> std::io::Result<Written> {
+        self.changes.sort_by_key(|&(ns, seq, _, _)| (ns, seq));
+        let mut cur: Vec<Val> = self.vars.iter().map(|v| v.1).collect();
+        let mut i = 0;
+        while i < self.changes.len() && self.changes[i].0 < from_ns {
+            let (_, _, var, v) = self.changes[i];
+            cur[var] = v;
+            i += 1;
+        }
+        // Changes exactly at the window's start belong to its initial values.
+        while i < self.changes.len() && self.changes[i].0 == from_ns {
+            let (_, _, var, v) = self.changes[i];
+            cur[var] = v;
+            i += 1;
+        }
+        w.timestamp(from_ns)?;
+        w.begin(SimulationCommand::Dumpvars)?;
+        for (var, v) in cur.iter().enumerate() {
+            if defined[var] {
+                put(w, var_id(var), self.vars[var].0, *v)?;
+            }
+        }
+        w.end()?;
+        let mut per_var = vec![0u64; self.vars.len()];
+        let mut group: Vec<(usize, Val)> = Vec::new();
+        while i < self.changes.len() {
+            let ns = self.changes[i].0;
+            if ns >= end_ns {
+                break;
+            }
+            group.clear();
+            while i < self.changes.len() && self.changes[i].0 == ns {
+                let (_, _, var, v) = self.changes[i];
+                match group.iter_mut().find(|g| g.0 == var) {
+                    Some(g) => g.1 = v,
+                    None => group.push((var, v)),
+                }
+                i += 1;
+            }
+            group.retain(|&(var, v)| cur[var] != v && defined[var]);
+            if group.is_empty() {
+                continue;
+            }
+            group.sort_by_key(|g| g.0);
+            w.timestamp(ns)?;
+            for &(var, v) in &group {
+                cur[var] = v;
+                per_var[var] += 1;
+                put(w, var_id(var), self.vars[var].0, v)?;
+            }
+        }
+        w.timestamp(end_ns.max(from_ns))?;
+        Ok(Written { per_var })
+    }
+}
+
+fn put<W: Write>(w: &mut vcd::Writer<W>, id: IdCode, width: u32, v: Val) -> std::io::Result<()> {
+    if width == 1 {
+        return w.change_scalar(
+            id,
+            match v {
+                Val::Bit(0) | Val::Num(0) => Value::V0,
+                Val::Unknown => Value::X,
+                _ => Value::V1,
+            },
+        );
+    }
+    let bits: Vec<Value> = (0..width)
+        .rev()
+        .map(|i| match v {
+            Val::Unknown => Value::X,
+            Val::Bit(b) => bit(b as u32, i),
+            Val::Num(n) => bit(n, i),
+        })
+        .collect();
+    w.change_vector(id, bits)
+}
+
+fn bit(n: u32, i: u32) -> Value {
+    if i < 32 && (n >> i) & 1 != 0 {
+        Value::V1
+    } else {
+        Value::V0
+    }
+}
+
+fn define_scopes<W: Write>(
+    w: &mut vcd::Writer<W>,
+    header: &TraceHeader,
+    models: &[LinkVars],
+    printer: &Option<PrinterVars>,
+    sheet: &Sheet,
+) -> std::io::Result<Vec<bool>> {
+    // A var's id is its index: the lines a link's two ends share are one var, one id.
+    let mut defined = vec![false; sheet.vars.len()];
+    let mut def = |w: &mut vcd::Writer<W>, var: usize, name: &str| -> std::io::Result<()> {
+        defined[var] = true;
+        let width = sheet.vars[var].0;
+        let index = (width > 1).then(|| ReferenceIndex::Range(width as i32 - 1, 0));
+        w.var_def(VarType::Wire, width, var_id(var), name, index)
+    };
+    // Every shown end, grouped by node (then devices), in port order.
+    let mut shown: Vec<(u8, usize, u8, usize, End)> = Vec::new(); // (0 node/1 device, id, port, model, end)
+    for (mi, m) in models.iter().enumerate() {
+        for e in [End::A, End::B] {
+            if m.ends[e.index()].is_none() {
+                continue;
+            }
+            match header.links[m.link][e.index()] {
+                Attach::Node { node, port } => shown.push((0, node, port, mi, e)),
+                Attach::Device(d) => shown.push((1, d, 0, mi, e)),
+                Attach::Absent => {}
+            }
+        }
+    }
+    shown.sort_by_key(|&(k, id, port, mi, e)| (k, id, port, models[mi].link, e));
+    let mut i = 0;
+    while i < shown.len() {
+        let (k, id, ..) = shown[i];
+        w.add_module(&if k == 0 {
+            format!("node{id}")
+        } else {
+            format!("device{id}")
+        })?;
+        while i < shown.len() && shown[i].0 == k && shown[i].1 == id {
+            let (_, _, port, mi, e) = shown[i];
+            let m = &models[mi];
+            w.add_module(&if k == 0 {
+                format!("port{port}")
+            } else {
+                format!("link{}", m.link)
+            })?;
+            for (var, name) in m
+                .lines
+                .iter()
+                .zip(["CREQ", "CACK", "CSTRB", "CRDY", "data"])
+            {
+                def(w, *var, name)?;
+            }
+            if let Some(v) = &m.ends[e.index()] {
+                def(w, v.token, "token")?;
+                def(w, v.in_level, "in_level")?;
+                def(w, v.out_level, "out_level")?;
+            }
+            w.upscope()?;
+            i += 1;
+        }
+        w.upscope()?;
+    }
+    if let Some(p) = printer {
+        w.add_module("printer")?;
+        def(w, p.strobe, "strobe")?;
+        def(w, p.busy, "busy")?;
+        def(w, p.to_board, "to_board")?;
+        def(w, p.data, "data")?;
+        w.upscope()?;
+    }
+    Ok(defined)
+}
+
+fn var_id(var: usize) -> IdCode {
+    IdCode::from(var as u64)
+}
