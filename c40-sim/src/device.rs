@@ -26,15 +26,27 @@ pub struct Next {
 impl Next {
     /// Run again only at `at`.
     pub const fn at(at: Cycle) -> Next {
-        Next { at, on_input: false, on_output: false }
+        Next {
+            at,
+            on_input: false,
+            on_output: false,
+        }
     }
     /// Run when a word arrives.
     pub const fn on_input() -> Next {
-        Next { at: NEVER, on_input: true, on_output: false }
+        Next {
+            at: NEVER,
+            on_input: true,
+            on_output: false,
+        }
     }
     /// Never run again.
     pub const fn never() -> Next {
-        Next { at: NEVER, on_input: false, on_output: false }
+        Next {
+            at: NEVER,
+            on_input: false,
+            on_output: false,
+        }
     }
 }
 
@@ -75,7 +87,12 @@ impl DevicePort<'_> {
         let v = link.next_input(self.end, self.now);
         link.submit(self.end, self.now, Action::Read);
         let (l, end, cycle) = (self.link, self.end, self.now);
-        self.world.trace(TraceEvent::LinkAction { link: l, end, cycle, action: Action::Read });
+        self.world.trace(TraceEvent::LinkAction {
+            link: l,
+            end,
+            cycle,
+            action: Action::Read,
+        });
         v
     }
 
@@ -87,7 +104,12 @@ impl DevicePort<'_> {
         }
         link.submit(self.end, self.now, Action::Write(w));
         let (l, end, cycle) = (self.link, self.end, self.now);
-        self.world.trace(TraceEvent::LinkAction { link: l, end, cycle, action: Action::Write(w) });
+        self.world.trace(TraceEvent::LinkAction {
+            link: l,
+            end,
+            cycle,
+            action: Action::Write(w),
+        });
         true
     }
 
@@ -124,7 +146,12 @@ pub(crate) struct DeviceSlot {
 impl World {
     /// Attaches a device to a new link whose other end is `peer`; the device is end
     /// `end` of that link. Returns the device's index.
-    pub(crate) fn add_device(&mut self, device: Box<dyn Device>, peer: Attach, device_end: End) -> usize {
+    pub(crate) fn add_device(
+        &mut self,
+        device: Box<dyn Device>,
+        peer: Attach,
+        device_end: End,
+    ) -> usize {
         let id = self.devices.len();
         let timing = self.link_timing;
         let (a, b) = match device_end {
@@ -132,7 +159,14 @@ impl World {
             End::B => (peer, Attach::Device(id)),
         };
         let link = self.add_link(timing, a, b);
-        self.devices.push(DeviceSlot { device: Some(device), link, end: device_end, next: Next::at(0), token: 0, last: 0 });
+        self.devices.push(DeviceSlot {
+            device: Some(device),
+            link,
+            end: device_end,
+            next: Next::at(0),
+            token: 0,
+            last: 0,
+        });
         self.schedule_device(id);
         id
     }
@@ -166,12 +200,19 @@ impl World {
         if self.devices[d].token != token {
             return;
         }
-        let Some(mut dev) = self.devices[d].device.take() else { return };
+        let Some(mut dev) = self.devices[d].device.take() else {
+            return;
+        };
         let (link, end) = (self.devices[d].link, self.devices[d].end);
         // The device acts at `now`: everything before it must be processed first.
         self.settle_link(link, None);
         let next = {
-            let mut port = DevicePort { world: self, link, end, now };
+            let mut port = DevicePort {
+                world: self,
+                link,
+                end,
+                now,
+            };
             dev.run(&mut port)
         };
         self.devices[d].device = Some(dev);

@@ -64,7 +64,12 @@ impl World {
                 self.ports[node][port as usize] = Some((id, end));
             }
         }
-        self.links.push(LinkSlot { link, ends: [a, b], scheduled: NEVER, retained: Vec::new() });
+        self.links.push(LinkSlot {
+            link,
+            ends: [a, b],
+            scheduled: NEVER,
+            retained: Vec::new(),
+        });
         id
     }
 
@@ -87,6 +92,13 @@ impl World {
     /// of a runnable node and the earliest pending event.
     pub(crate) fn activity_min(&self, observer: Option<NodeId>) -> Cycle {
         let mut h = self.events.peek_time();
+        if let (Some(o), Some((running, others))) = (observer, self.running_others) {
+            // The other nodes' clocks do not move while `running` runs: use the minimum
+            // the scheduler noted when it resumed it.
+            if o == running {
+                return h.min(others);
+            }
+        }
         for (j, s) in self.slots.iter().enumerate() {
             if Some(j) != observer && matches!(s.status, Status::Runnable) {
                 h = h.min(s.time);
@@ -127,7 +139,10 @@ impl World {
             limit = limit.min(h);
             let waiting = match at {
                 Attach::Node { node, .. } => {
-                    matches!(self.slots.get(*node).map(|s| &s.status), Some(Status::Waiting(_)))
+                    matches!(
+                        self.slots.get(*node).map(|s| &s.status),
+                        Some(Status::Waiting(_))
+                    )
                 }
                 Attach::Device(_) => true,
                 Attach::Absent => false,
@@ -180,8 +195,12 @@ impl World {
             }
             return at.map(|t| t.max(self.devices[d].last));
         }
-        let Attach::Node { node, port } = self.links[l].ends[end.index()] else { return None };
-        let Some(Status::Waiting(w)) = self.slots.get(node).map(|s| &s.status) else { return None };
+        let Attach::Node { node, port } = self.links[l].ends[end.index()] else {
+            return None;
+        };
+        let Some(Status::Waiting(w)) = self.slots.get(node).map(|s| &s.status) else {
+            return None;
+        };
         let bit = 1u8 << port;
         let link = &self.links[l].link;
         let mut at: Option<Cycle> = None;
@@ -210,27 +229,30 @@ impl World {
     pub(crate) fn after_link_change(&mut self, l: usize) {
         // Hand the link's new words and handovers to the trace and the report.
         if !self.links[l].link.events().is_empty() {
-            let keep = self.cfg.keep_link_events;
             let slot = &mut self.links[l];
-            let new: Vec<LinkEvent> = slot.link.drain_events().collect();
             if let Some(t) = self.trace.as_mut() {
-                for e in &new {
+                for e in slot.link.events() {
                     t.event(&match *e {
                         LinkEvent::Word(word) => TraceEvent::Word { link: l, word },
                         LinkEvent::Handover(handover) => TraceEvent::Handover { link: l, handover },
                     });
                 }
             }
-            if keep {
-                self.links[l].retained.extend(new);
+            if self.cfg.keep_link_events {
+                slot.retained.extend(slot.link.drain_events());
+            } else {
+                slot.link.drain_events();
             }
         }
         for end in [End::A, End::B] {
             if let Some(at) = self.wake_time(l, end) {
                 if let Attach::Node { node, .. } = self.links[l].ends[end.index()] {
-                    if let Status::Waiting(w) = &self.slots[node].status {
-                        let token = w.token;
-                        self.events.push(at, Event::Wake { node, token });
+                    if let Status::Waiting(w) = &mut self.slots[node].status {
+                        if at < w.queued {
+                            w.queued = at;
+                            let token = w.token;
+                            self.events.push(at, Event::Wake { node, token });
+                        }
                     }
                 }
             }
@@ -272,7 +294,12 @@ impl World {
         }
         let v = link.next_input(end, t);
         link.submit(end, t, crate::commport::Action::Read);
-        self.trace(TraceEvent::LinkAction { link: l, end, cycle: t, action: crate::commport::Action::Read });
+        self.trace(TraceEvent::LinkAction {
+            link: l,
+            end,
+            cycle: t,
+            action: crate::commport::Action::Read,
+        });
         self.after_link_change(l);
         v
     }
@@ -286,18 +313,35 @@ impl World {
             return false;
         }
         link.submit(end, t, crate::commport::Action::Write(value));
-        self.trace(TraceEvent::LinkAction { link: l, end, cycle: t, action: crate::commport::Action::Write(value) });
+        self.trace(TraceEvent::LinkAction {
+            link: l,
+            end,
+            cycle: t,
+            action: crate::commport::Action::Write(value),
+        });
         self.after_link_change(l);
         true
     }
 
     /// Sets a node port's halt bits at `t`.
-    pub(crate) fn port_halt(&mut self, node: NodeId, port: u8, t: Cycle, input: bool, output: bool) {
+    pub(crate) fn port_halt(
+        &mut self,
+        node: NodeId,
+        port: u8,
+        t: Cycle,
+        input: bool,
+        output: bool,
+    ) {
         let (l, end) = self.port_link(node, port);
         self.settle_link(l, Some((node, t)));
         let action = crate::commport::Action::Halt { input, output };
         self.links[l].link.submit(end, t, action);
-        self.trace(TraceEvent::LinkAction { link: l, end, cycle: t, action });
+        self.trace(TraceEvent::LinkAction {
+            link: l,
+            end,
+            cycle: t,
+            action,
+        });
         self.after_link_change(l);
     }
 

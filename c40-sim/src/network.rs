@@ -141,15 +141,24 @@ impl Network {
     /// # Errors
     /// A port number above 5, a port already connected, or two ports that both own (or
     /// both lack) the token at reset.
-    pub fn connect(&mut self, a: (NodeId, u8), b: (NodeId, u8), timing: LinkTiming) -> Result<usize, SimError> {
+    pub fn connect(
+        &mut self,
+        a: (NodeId, u8),
+        b: (NodeId, u8),
+        timing: LinkTiming,
+    ) -> Result<usize, SimError> {
         timing.validate().map_err(SimError::Config)?;
         for (node, port) in [a, b] {
             if port > 5 {
-                return Err(SimError::Config(format!("node {node} has no comm port {port} (ports are 0–5)")));
+                return Err(SimError::Config(format!(
+                    "node {node} has no comm port {port} (ports are 0–5)"
+                )));
             }
             let w = self.world.borrow();
             if w.ports.get(node).and_then(|p| p[port as usize]).is_some() {
-                return Err(SimError::Config(format!("node {node} port {port} is already connected")));
+                return Err(SimError::Config(format!(
+                    "node {node} port {port} is already connected"
+                )));
             }
         }
         let (owner, other) = match (a.1 < 3, b.1 < 3) {
@@ -171,8 +180,14 @@ impl Network {
         let mut w = self.world.borrow_mut();
         Ok(w.add_link(
             timing,
-            Attach::Node { node: owner.0, port: owner.1 },
-            Attach::Node { node: other.0, port: other.1 },
+            Attach::Node {
+                node: owner.0,
+                port: owner.1,
+            },
+            Attach::Node {
+                node: other.0,
+                port: other.1,
+            },
         ))
     }
 
@@ -182,7 +197,11 @@ impl Network {
     ///
     /// # Errors
     /// When the network has a different number of nodes, or a link cannot be made.
-    pub fn wire(&mut self, topology: &crate::topology::Topology, timing: LinkTiming) -> Result<(), SimError> {
+    pub fn wire(
+        &mut self,
+        topology: &crate::topology::Topology,
+        timing: LinkTiming,
+    ) -> Result<(), SimError> {
         let have = self.coroutines.len();
         if have != topology.node_count() {
             return Err(SimError::Config(format!(
@@ -207,13 +226,22 @@ impl Network {
     ///
     /// # Errors
     /// A port number above 5 or a port already connected.
-    pub fn attach_device(&mut self, node: NodeId, port: u8, device: Box<dyn crate::device::Device>) -> Result<usize, SimError> {
+    pub fn attach_device(
+        &mut self,
+        node: NodeId,
+        port: u8,
+        device: Box<dyn crate::device::Device>,
+    ) -> Result<usize, SimError> {
         if port > 5 {
-            return Err(SimError::Config(format!("node {node} has no comm port {port} (ports are 0–5)")));
+            return Err(SimError::Config(format!(
+                "node {node} has no comm port {port} (ports are 0–5)"
+            )));
         }
         let mut w = self.world.borrow_mut();
         if w.ports.get(node).and_then(|p| p[port as usize]).is_some() {
-            return Err(SimError::Config(format!("node {node} port {port} is already connected")));
+            return Err(SimError::Config(format!(
+                "node {node} port {port} is already connected"
+            )));
         }
         let device_end = if port < 3 { End::B } else { End::A };
         Ok(w.add_device(device, Attach::Node { node, port }, device_end))
@@ -272,7 +300,11 @@ impl Network {
 
     /// Streams the run's trace to `sink`, with `header` describing the run (its links
     /// are filled in when the run starts).
-    pub fn set_trace(&mut self, sink: Box<dyn crate::trace::TraceSink>, header: crate::trace::TraceHeader) {
+    pub fn set_trace(
+        &mut self,
+        sink: Box<dyn crate::trace::TraceSink>,
+        header: crate::trace::TraceHeader,
+    ) {
         let mut w = self.world.borrow_mut();
         w.trace = Some(sink);
         w.trace_header = Some(header);
@@ -328,6 +360,15 @@ impl Network {
             let now = w.slots[node].time;
             let limit = w.horizon_for(node).saturating_add(w.cfg.quantum);
             w.slots[node].status = Status::Running;
+            let others = w
+                .slots
+                .iter()
+                .enumerate()
+                .filter(|(j, s)| *j != node && matches!(s.status, Status::Runnable))
+                .map(|(_, s)| s.time)
+                .min()
+                .unwrap_or(NEVER);
+            w.running_others = Some((node, others));
             w.log(LogEntry::Resume {
                 node,
                 time: now,
@@ -339,6 +380,7 @@ impl Network {
             .as_mut()
             .expect("a runnable node has a coroutine");
         let r = catch_unwind(AssertUnwindSafe(|| co.resume(Resume::Go { now, limit })));
+        self.world.borrow_mut().running_others = None;
         match r {
             Ok(CoroutineResult::Yield(Yield::Sync)) | Ok(CoroutineResult::Yield(Yield::Wait)) => {
                 Ok(())
@@ -373,7 +415,7 @@ impl Network {
                 blocked.push(Blocked {
                     node,
                     time: wait.since,
-                    reason: wait.reason.clone(),
+                    reason: wait.reason.reason(),
                 });
             }
         }
@@ -437,7 +479,11 @@ impl Network {
             .map(|s| {
                 let mut events = std::mem::take(&mut s.retained);
                 events.extend(s.link.drain_events());
-                LinkReport { ends: s.ends, events, late_actions: s.link.late_actions() }
+                LinkReport {
+                    ends: s.ends,
+                    events,
+                    late_actions: s.link.late_actions(),
+                }
             })
             .collect();
         RunOutcome {

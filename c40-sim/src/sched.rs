@@ -110,8 +110,11 @@ pub(crate) struct Wait {
     pub since: Cycle,
     /// Wake at this time whatever else happens (a timer or DMA deadline), or NEVER.
     pub deadline: Cycle,
-    /// Why, for deadlock reports.
-    pub reason: WaitReason,
+    /// Why, for deadlock reports (compact: the list of enabled interrupts is only built
+    /// when a report needs it).
+    pub reason: WaitCause,
+    /// The earliest wake-up already queued for this wait (to avoid queueing duplicates).
+    pub queued: Cycle,
     /// Comm ports whose input becoming non-empty wakes the node (bit n = port n).
     pub on_input: u8,
     /// Comm ports whose output gaining room wakes the node.
@@ -120,6 +123,31 @@ pub(crate) struct Wait {
     pub on_change: u8,
     /// Distinguishes this wait from earlier ones, so stale wake events are ignored.
     pub token: u64,
+}
+
+/// Why a node waits, compactly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum WaitCause {
+    /// IDLE, with the node's IIE and IIF at the time.
+    Idle { iie: u32, iif: u32 },
+    /// An empty input FIFO.
+    Input(u8),
+    /// A full output FIFO.
+    Output(u8),
+}
+
+impl WaitCause {
+    /// The reason as reports show it.
+    pub fn reason(self) -> WaitReason {
+        match self {
+            WaitCause::Idle { iie, iif } => WaitReason::Idle {
+                enabled: crate::node::enabled_sources(c40::regs::Iie(iie), c40::regs::Iif(iif)),
+                gie: true,
+            },
+            WaitCause::Input(port) => WaitReason::InputFifo { port },
+            WaitCause::Output(port) => WaitReason::OutputFifo { port },
+        }
+    }
 }
 
 /// A node's scheduling slot.
@@ -224,6 +252,8 @@ pub(crate) struct World {
     pub trace_header: Option<crate::trace::TraceHeader>,
     /// Devices on comm ports.
     pub devices: Vec<crate::device::DeviceSlot>,
+    /// While a node runs: it, and the earliest clock of the other runnable nodes.
+    pub running_others: Option<(NodeId, Cycle)>,
     pub(crate) next_token: u64,
 }
 
@@ -242,6 +272,7 @@ impl World {
             trace: None,
             trace_header: None,
             devices: Vec::new(),
+            running_others: None,
             next_token: 0,
         }
     }
@@ -310,9 +341,10 @@ impl World {
     pub fn begin_wait(&mut self, node: NodeId, time: Cycle, mut wait: Wait) -> u64 {
         let token = self.token();
         wait.token = token;
+        wait.queued = NEVER;
         if wait.deadline != NEVER {
-            self.events
-                .push(wait.deadline.max(time), Event::Wake { node, token });
+            wait.queued = wait.deadline.max(time);
+            self.events.push(wait.queued, Event::Wake { node, token });
         }
         self.slots[node].time = time;
         self.slots[node].status = Status::Waiting(wait);

@@ -7,9 +7,9 @@ use c40_sim::device::{Device, DevicePort, Next};
 use c40_sim::meter::C40;
 use c40_sim::topology::{self, Port, Topology};
 use c40_sim::{Network, Program, SimConfig};
+use ppds_node::{Worker, WorkerConfig};
 use ppds_protocol::{Header, MsgType, NetConfig, MAX_NODES, NO_ROUTE, PC};
 use ppds_root::{Root, RootConfig, Tiles};
-use ppds_node::{Worker, WorkerConfig};
 use std::collections::VecDeque;
 
 struct RootProg(RootConfig);
@@ -43,9 +43,36 @@ fn scene_words(w: u32, h: u32) -> Vec<u32> {
     msg(MsgType::Resolution, vec![w, h]);
     msg(MsgType::Background, vec![s(0.1), s(0.1), s(0.2)]);
     msg(MsgType::Light, vec![s(-10.0), s(10.0), s(10.0)]);
-    msg(MsgType::Surface, vec![s(1.0), s(0.5), s(0.5), s(0.8), s(0.0), s(20.0), s(0.0), s(1.0)]);
-    msg(MsgType::Surface, vec![s(0.5), s(0.5), s(1.0), s(0.5), s(0.5), s(30.0), s(0.0), s(1.0)]);
-    msg(MsgType::Bounds, vec![s(-3.0), s(-3.0), s(-1.0), s(3.0), s(3.0), s(1.0)]);
+    msg(
+        MsgType::Surface,
+        vec![
+            s(1.0),
+            s(0.5),
+            s(0.5),
+            s(0.8),
+            s(0.0),
+            s(20.0),
+            s(0.0),
+            s(1.0),
+        ],
+    );
+    msg(
+        MsgType::Surface,
+        vec![
+            s(0.5),
+            s(0.5),
+            s(1.0),
+            s(0.5),
+            s(0.5),
+            s(30.0),
+            s(0.0),
+            s(1.0),
+        ],
+    );
+    msg(
+        MsgType::Bounds,
+        vec![s(-3.0), s(-3.0), s(-1.0), s(3.0), s(3.0), s(1.0)],
+    );
     msg(MsgType::Sphere, vec![1, 0, s(-1.5), s(1.0), s(0.0), s(1.0)]);
     msg(MsgType::Sphere, vec![2, 1, s(1.5), s(-1.0), s(0.0), s(1.2)]);
     msg(MsgType::Sphere, vec![3, 0, s(0.0), s(0.0), s(-1.0), s(0.8)]);
@@ -75,7 +102,8 @@ impl Device for FastPc {
             self.inbox.push(w);
         }
         while self.inbox.len() >= 4 {
-            let h = Header::from_words([self.inbox[0], self.inbox[1], self.inbox[2], self.inbox[3]]);
+            let h =
+                Header::from_words([self.inbox[0], self.inbox[1], self.inbox[2], self.inbox[3]]);
             let len = h.length as usize;
             if self.inbox.len() < 4 + len {
                 break;
@@ -94,12 +122,21 @@ impl Device for FastPc {
                 }
                 Some(MsgType::FrameDone) => {
                     self.frames_done += 1;
-                    self.out.extend(Header::new(0, MsgType::Stop, PC, 0).words());
+                    self.out
+                        .extend(Header::new(0, MsgType::Stop, PC, 0).words());
                 }
                 other => panic!("the PC got {other:?}"),
             }
         }
-        Next { at: if self.out.is_empty() { c40_sim::time::NEVER } else { port.now() + 1 }, on_input: true, on_output: !self.out.is_empty() }
+        Next {
+            at: if self.out.is_empty() {
+                c40_sim::time::NEVER
+            } else {
+                port.now() + 1
+            },
+            on_input: true,
+            on_output: !self.out.is_empty(),
+        }
     }
     fn as_any(&mut self) -> &mut dyn std::any::Any {
         self
@@ -120,7 +157,11 @@ fn net_config(t: &Topology, me: usize) -> NetConfig {
         root: t.root() as u32,
         nodes: t.node_count() as u32,
         routes: table,
-        pc_port: if me == t.root() { pc.port.number() } else { NO_ROUTE },
+        pc_port: if me == t.root() {
+            pc.port.number()
+        } else {
+            NO_ROUTE
+        },
     }
 }
 
@@ -138,8 +179,15 @@ fn render(topo: &Topology, w: u32, h: u32) -> Vec<u32> {
     }
     net.wire(topo, Default::default()).unwrap();
     let pc = topo.printer_port();
-    let dev = FastPc { out: scene_words(w, h).into(), inbox: vec![], frame: vec![0xDEAD; (w * h) as usize], width: w, frames_done: 0 };
-    net.attach_device(pc.node, pc.port.number(), Box::new(dev)).unwrap();
+    let dev = FastPc {
+        out: scene_words(w, h).into(),
+        inbox: vec![],
+        frame: vec![0xDEAD; (w * h) as usize],
+        width: w,
+        frames_done: 0,
+    };
+    net.attach_device(pc.node, pc.port.number(), Box::new(dev))
+        .unwrap();
     let mut out = net.run();
     if let Err(e) = &out.result {
         panic!("{e}");
@@ -157,7 +205,8 @@ fn ppds_with(workers: usize) -> Topology {
     }
     let mut spec = full.spec().clone();
     spec.nodes = workers + 1;
-    spec.links.retain(|l| l.a.node <= workers && l.b.node <= workers);
+    spec.links
+        .retain(|l| l.a.node <= workers && l.b.node <= workers);
     let _ = Port::new(0);
     Topology::new(spec).unwrap()
 }
@@ -166,9 +215,15 @@ fn ppds_with(workers: usize) -> Topology {
 fn a_small_scene_renders_and_is_the_same_on_one_two_and_three_workers() {
     let (w, h) = (24, 16);
     let three = render(&ppds_with(3), w, h);
-    assert!(three.iter().all(|&p| p <= 255), "every pixel written with a grey value");
+    assert!(
+        three.iter().all(|&p| p <= 255),
+        "every pixel written with a grey value"
+    );
     let distinct: std::collections::BTreeSet<u32> = three.iter().copied().collect();
-    assert!(distinct.len() > 5, "an image, not a flat colour: {distinct:?}");
+    assert!(
+        distinct.len() > 5,
+        "an image, not a flat colour: {distinct:?}"
+    );
     let two = render(&ppds_with(2), w, h);
     let one = render(&ppds_with(1), w, h);
     assert_eq!(three, two);
@@ -185,8 +240,62 @@ fn the_emulated_frame_matches_the_reference_renderer() {
                f 0.5 0.5 1 0.5 0.5 30 0 1\ns 1.5 -1 0 1.2\n\
                f 1 0.5 0.5 0.8 0 20 0 1\ns 0 0 -1 0.8\n";
     let scene = ppds_host::nff::parse_str(nff, "smoke.nff").unwrap().scene;
-    let reference = ppds_host::reference::render(&scene, w, h, &ppds_host::reference::Options::default());
-    let emulated = ppds_host::image::Image::from_words(ppds_host::image::PixelFormat::Grey, w, h, &frame).unwrap();
+    let reference =
+        ppds_host::reference::render(&scene, w, h, &ppds_host::reference::Options::default());
+    let emulated =
+        ppds_host::image::Image::from_words(ppds_host::image::PixelFormat::Grey, w, h, &frame)
+            .unwrap();
     let c = emulated.compare(&reference).unwrap();
-    assert!(c.psnr >= 40.0, "PSNR {} dB, {} pixels differ, max {}", c.psnr, c.differing, c.max_diff);
+    assert!(
+        c.psnr >= 40.0,
+        "PSNR {} dB, {} pixels differ, max {}",
+        c.psnr,
+        c.differing,
+        c.max_diff
+    );
+}
+
+#[test]
+#[ignore = "timing run: cargo test --release -p ppds-integration --test firmware_smoke -- --ignored --nocapture"]
+fn timing_run() {
+    let q: u64 = std::env::var("Q")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(5);
+    for (w, h) in [(64, 48), (160, 120)] {
+        let t0 = std::time::Instant::now();
+        let topo = ppds_with(3);
+        let mut net = Network::new(SimConfig::default().with_quantum(q).without_link_events());
+        for node in 0..topo.node_count() {
+            let cfg = net_config(&topo, node);
+            let map = c40::memmap::MemoryMap::PPDS;
+            if node == topo.root() {
+                let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
+                net.add_node(map, RootProg(RootConfig { net: cfg, tiles }));
+            } else {
+                net.add_node(map, WorkerProg(WorkerConfig { net: cfg }));
+            }
+        }
+        net.wire(&topo, Default::default()).unwrap();
+        let pc = topo.printer_port();
+        let dev = FastPc {
+            out: scene_words(w, h).into(),
+            inbox: vec![],
+            frame: vec![0; (w * h) as usize],
+            width: w,
+            frames_done: 0,
+        };
+        net.attach_device(pc.node, pc.port.number(), Box::new(dev))
+            .unwrap();
+        let out = net.run();
+        let wall = t0.elapsed().as_secs_f64();
+        let emu = c40_sim::time::seconds(out.end_time());
+        eprintln!(
+            "{w}x{h}: emulated {emu:.4} s, wall {wall:.4} s, RTF {:.2}",
+            emu / wall
+        );
+        for n in &out.nodes {
+            eprintln!("  {:?}", n.stats());
+        }
+    }
 }

@@ -102,7 +102,11 @@ pub(crate) enum DmaNote {
     /// Channel `n` raised TCINT (and DMAINTn, if TCC).
     Tcint(u8),
     /// Channel `n` (half `aux`) was busy from `start` to `end`.
-    Busy { channel: u8, start: Cycle, end: Cycle },
+    Busy {
+        channel: u8,
+        start: Cycle,
+        end: Cycle,
+    },
 }
 
 /// The coprocessor.
@@ -125,7 +129,9 @@ fn field(w: u32, f: (u32, u32)) -> u32 {
 impl Dma {
     /// Whether any channel half is running.
     pub fn active(&self) -> bool {
-        self.ch.iter().any(|c| c.primary.phase != Phase::Stopped || c.aux.phase != Phase::Stopped)
+        self.ch
+            .iter()
+            .any(|c| c.primary.phase != Phase::Stopped || c.aux.phase != Phase::Stopped)
     }
 
     /// The ports the stalled halves wait on, as (input mask, output mask).
@@ -159,18 +165,27 @@ impl Dma {
 
     /// Writes a channel register at cycle `now`. Writing control starts, halts or
     /// resets the channel by its START fields.
-    pub(crate) fn write_reg(&mut self, n: u8, reg: DmaReg, value: u32, now: Cycle) -> Result<(), Fault> {
+    pub(crate) fn write_reg(
+        &mut self,
+        n: u8,
+        reg: DmaReg,
+        value: u32,
+        now: Cycle,
+    ) -> Result<(), Fault> {
         let c = &mut self.ch[n as usize];
         if reg != DmaReg::Control {
             c.regs[reg as usize] = value;
             return Ok(());
         }
         if value & (ctrl::READ_BIT_REV | ctrl::WRITE_BIT_REV) != 0 {
-            return Err(Fault::Unsupported { what: format!("DMA channel {n}: bit-reversed addressing") });
+            return Err(Fault::Unsupported {
+                what: format!("DMA channel {n}: bit-reversed addressing"),
+            });
         }
         // STATUS bits are read-only; keep the TCINT flags the hardware set.
         let keep = c.regs[0] & (ctrl::TCINT | ctrl::AUX_TCINT);
-        let written = ctrl::set(ctrl::set(value, ctrl::STATUS, 0), ctrl::AUX_STATUS, 0) & !(ctrl::TCINT | ctrl::AUX_TCINT);
+        let written = ctrl::set(ctrl::set(value, ctrl::STATUS, 0), ctrl::AUX_STATUS, 0)
+            & !(ctrl::TCINT | ctrl::AUX_TCINT);
         c.regs[0] = written | keep;
         let split = value & ctrl::SPLIT_MODE != 0;
         apply_start(&mut c.primary, field(value, ctrl::START), now);
@@ -190,7 +205,11 @@ impl Dma {
         let mut t = NEVER;
         for n in 0..CHANNELS as usize {
             for aux in [false, true] {
-                let h = if aux { &self.ch[n].aux } else { &self.ch[n].primary };
+                let h = if aux {
+                    &self.ch[n].aux
+                } else {
+                    &self.ch[n].primary
+                };
                 if h.phase == Phase::Stopped {
                     continue;
                 }
@@ -208,7 +227,12 @@ impl Dma {
     }
 
     /// Runs the coprocessor up to cycle `now`.
-    pub(crate) fn advance(&mut self, now: Cycle, die: Die, bus: &mut dyn DmaBus) -> Result<(), Fault> {
+    pub(crate) fn advance(
+        &mut self,
+        now: Cycle,
+        die: Die,
+        bus: &mut dyn DmaBus,
+    ) -> Result<(), Fault> {
         let fixed = self.ch[0].regs[0] & ctrl::PRIORITY_MODE != 0;
         loop {
             let t = self.free_at;
@@ -217,12 +241,9 @@ impl Dma {
             }
             // Serve the first half (in priority order) that can act at `t`.
             let mut served = false;
-            let order: Vec<usize> = if fixed {
-                (0..CHANNELS as usize).collect()
-            } else {
-                (0..CHANNELS as usize).map(|k| (self.next + k) % CHANNELS as usize).collect()
-            };
-            for n in order {
+            let first = if fixed { 0 } else { self.next };
+            for k in 0..CHANNELS as usize {
+                let n = (first + k) % CHANNELS as usize;
                 for aux in [false, true] {
                     if let Some(cost) = self.step(n, aux, t, die, bus)? {
                         self.free_at = t + cost;
@@ -242,7 +263,11 @@ impl Dma {
                 let mut wake = NEVER;
                 for n in 0..CHANNELS as usize {
                     for aux in [false, true] {
-                        let h = if aux { &self.ch[n].aux } else { &self.ch[n].primary };
+                        let h = if aux {
+                            &self.ch[n].aux
+                        } else {
+                            &self.ch[n].primary
+                        };
                         if let (Phase::Stopped, _) | (_, None) = (h.phase, h.stalled) {
                             continue;
                         }
@@ -263,19 +288,43 @@ impl Dma {
 
     /// One access by half `aux` of channel `n` at cycle `t`: its cost, or `None` if it
     /// cannot act (stopped or stalled).
-    fn step(&mut self, n: usize, aux: bool, t: Cycle, die: Die, bus: &mut dyn DmaBus) -> Result<Option<Cycle>, Fault> {
+    fn step(
+        &mut self,
+        n: usize,
+        aux: bool,
+        t: Cycle,
+        die: Die,
+        bus: &mut dyn DmaBus,
+    ) -> Result<Option<Cycle>, Fault> {
         let regs = self.ch[n].regs;
         let control = regs[0];
         let split = control & ctrl::SPLIT_MODE != 0;
         if aux && !split {
             return Ok(None);
         }
-        let port = if split { field(control, ctrl::COM_PORT) as u8 } else { n as u8 };
+        let port = if split {
+            field(control, ctrl::COM_PORT) as u8
+        } else {
+            n as u8
+        };
         if split && port > 5 {
-            return Err(Fault::Unsupported { what: format!("DMA channel {n}: split mode on comm port {port}") });
+            return Err(Fault::Unsupported {
+                what: format!("DMA channel {n}: split mode on comm port {port}"),
+            });
         }
-        let mut h = if aux { self.ch[n].aux } else { self.ch[n].primary };
-        let mode = field(control, if aux { ctrl::AUX_TRANSFER_MODE } else { ctrl::TRANSFER_MODE });
+        let mut h = if aux {
+            self.ch[n].aux
+        } else {
+            self.ch[n].primary
+        };
+        let mode = field(
+            control,
+            if aux {
+                ctrl::AUX_TRANSFER_MODE
+            } else {
+                ctrl::TRANSFER_MODE
+            },
+        );
         let count_reg = if aux { DmaReg::AuxCount } else { DmaReg::Count } as usize;
         let link_reg = if aux { DmaReg::AuxLink } else { DmaReg::Link } as usize;
         let sync_of = |f: DmaSync, what: &str| -> Result<bool, Fault> {
@@ -287,8 +336,10 @@ impl Dma {
                 }),
             }
         };
-        let read_sync = !split && control & ctrl::READ_SYNC != 0 && sync_of(die.read_sync(n as u8), "read")?;
-        let write_sync = !split && control & ctrl::WRITE_SYNC != 0 && sync_of(die.write_sync(n as u8), "write")?;
+        let read_sync =
+            !split && control & ctrl::READ_SYNC != 0 && sync_of(die.read_sync(n as u8), "read")?;
+        let write_sync =
+            !split && control & ctrl::WRITE_SYNC != 0 && sync_of(die.write_sync(n as u8), "write")?;
         let result = loop {
             match h.phase {
                 Phase::Stopped => break None,
@@ -332,7 +383,11 @@ impl Dma {
                                 c.regs[0] = (c.regs[0] & !(ctrl::TCINT | ctrl::AUX_TCINT)) | keep;
                                 let start = field(h.image[0], ctrl::START);
                                 if h.halt_after_init || start != ctrl::start::RUN {
-                                    c.regs[0] = ctrl::set(c.regs[0], ctrl::START, ctrl::start::HALT_TRANSFER);
+                                    c.regs[0] = ctrl::set(
+                                        c.regs[0],
+                                        ctrl::START,
+                                        ctrl::start::HALT_TRANSFER,
+                                    );
                                     h.phase = Phase::Stopped;
                                     self.finish_busy(n, &mut h, t + cost);
                                 } else {
@@ -348,7 +403,11 @@ impl Dma {
                         h.stalled = Some((true, port));
                         break None;
                     }
-                    let src = if aux { commport::input_fifo(port) } else { regs[DmaReg::Source as usize] };
+                    let src = if aux {
+                        commport::input_fifo(port)
+                    } else {
+                        regs[DmaReg::Source as usize]
+                    };
                     match bus.read(src, t)? {
                         None => {
                             h.stalled = stall_port(src, true);
@@ -366,7 +425,11 @@ impl Dma {
                         h.stalled = Some((false, port));
                         break None;
                     }
-                    let dst = if split && !aux { commport::output_fifo(port) } else { regs[DmaReg::Destination as usize] };
+                    let dst = if split && !aux {
+                        commport::output_fifo(port)
+                    } else {
+                        regs[DmaReg::Destination as usize]
+                    };
                     match bus.write(dst, v, t)? {
                         None => {
                             h.stalled = stall_port(dst, false);
@@ -378,11 +441,13 @@ impl Dma {
                             // Step the addresses the half uses by their indices (signed).
                             if !(split && aux) {
                                 let i = c.regs[DmaReg::SourceIndex as usize];
-                                c.regs[DmaReg::Source as usize] = c.regs[DmaReg::Source as usize].wrapping_add(i);
+                                c.regs[DmaReg::Source as usize] =
+                                    c.regs[DmaReg::Source as usize].wrapping_add(i);
                             }
                             if !(split && !aux) {
                                 let i = c.regs[DmaReg::DestinationIndex as usize];
-                                c.regs[DmaReg::Destination as usize] = c.regs[DmaReg::Destination as usize].wrapping_add(i);
+                                c.regs[DmaReg::Destination as usize] =
+                                    c.regs[DmaReg::Destination as usize].wrapping_add(i);
                             }
                             let count = c.regs[count_reg].wrapping_sub(1);
                             c.regs[count_reg] = count;
@@ -398,7 +463,8 @@ impl Dma {
                                     0b00 => {}
                                     0b01 => {
                                         let f = if aux { ctrl::AUX_START } else { ctrl::START };
-                                        c.regs[0] = ctrl::set(c.regs[0], f, ctrl::start::HALT_TRANSFER);
+                                        c.regs[0] =
+                                            ctrl::set(c.regs[0], f, ctrl::start::HALT_TRANSFER);
                                         h.phase = Phase::Stopped;
                                         self.finish_busy(n, &mut h, t + cost);
                                     }
@@ -429,7 +495,11 @@ impl Dma {
 
     fn finish_busy(&mut self, n: usize, h: &mut Half, end: Cycle) {
         if let Some(start) = h.busy_since.take() {
-            self.notes.push(DmaNote::Busy { channel: n as u8, start, end });
+            self.notes.push(DmaNote::Busy {
+                channel: n as u8,
+                start,
+                end,
+            });
         }
     }
 }

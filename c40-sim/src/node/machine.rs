@@ -7,15 +7,15 @@
 //! limit. So interrupts are taken at machine-call boundaries, and the fast path of a
 //! local-SRAM access is a compare, a load and an add.
 
+use super::dma::{DmaBus, DmaNote};
 use super::{NodeCore, NodeStats};
-use crate::error::{Access, Fault, NodeId, SimError, WaitReason};
+use crate::error::{Access, Fault, NodeId, SimError};
+use crate::memory::NodeMemory;
 use crate::memory::Place;
 use crate::meter::take_pending;
-use crate::sched::{LogEntry, Status, Wait, World};
-use crate::trace::{TraceEvent, WaitKind};
-use super::dma::{DmaBus, DmaNote};
-use crate::memory::NodeMemory;
+use crate::sched::{LogEntry, Status, Wait, WaitCause, World};
 use crate::time::Cycle;
+use crate::trace::{TraceEvent, WaitKind};
 use c40::cost::Overhead;
 use c40::machine::Handler;
 use c40::memmap::{Addr, MapError, LOCAL_SRAM_BASE};
@@ -69,6 +69,9 @@ pub struct SimMachine<'y> {
     cycle_limit: Cycle,
     /// Interrupt-handler nesting depth (cycles charged inside go to `stats.interrupt`).
     depth: u32,
+    /// Comm ports with something on the other end: the others can never raise a level
+    /// interrupt, so the slow path does not look at them.
+    connected: u8,
     /// Clock at the end of the previous machine call (for `max_call_gap`).
     last_call: Cycle,
     handlers: Vec<Handler<SimMachine<'y>>>,
@@ -100,11 +103,25 @@ impl<'y> SimMachine<'y> {
             sram_cost,
             cycle_limit,
             depth: 0,
+            connected: 0,
             last_call: 0,
             handlers: Vec::new(),
             world,
             yielder,
         };
+        {
+            let w = m.world.borrow();
+            if let Some(ports) = w.ports.get(id) {
+                for (p, le) in ports.iter().enumerate() {
+                    if let Some((l, end)) = le {
+                        let other = w.links[*l].ends[end.other().index()];
+                        if other != crate::interconnect::Attach::Absent {
+                            m.connected |= 1 << p;
+                        }
+                    }
+                }
+            }
+        }
         match first {
             Resume::Go { now, limit } => {
                 m.now = now;
@@ -152,7 +169,10 @@ impl<'y> SimMachine<'y> {
         let mut w = self.world.borrow_mut();
         w.slots[self.id].time = self.now;
         w.slots[self.id].status = Status::Finished;
-        w.trace(TraceEvent::Finished { node: self.id, cycle: self.now });
+        w.trace(TraceEvent::Finished {
+            node: self.id,
+            cycle: self.now,
+        });
         drop(w);
         std::mem::take(&mut self.core)
     }
@@ -242,7 +262,12 @@ impl<'y> SimMachine<'y> {
         }
         let die = self.core.regs.die;
         let peripheral_wait = self.core.memory.map().peripheral_wait as Cycle;
-        let mut bus = NodeBus { id: self.id, memory: &mut self.core.memory, world: &self.world, peripheral_wait };
+        let mut bus = NodeBus {
+            id: self.id,
+            memory: &mut self.core.memory,
+            world: &self.world,
+            peripheral_wait,
+        };
         let r = self.core.dma.advance(self.now, die, &mut bus);
         self.dma_notes();
         if let Err(fault) = r {
@@ -252,7 +277,12 @@ impl<'y> SimMachine<'y> {
 
     fn dma_next_action(&mut self) -> Cycle {
         let peripheral_wait = self.core.memory.map().peripheral_wait as Cycle;
-        let mut bus = NodeBus { id: self.id, memory: &mut self.core.memory, world: &self.world, peripheral_wait };
+        let mut bus = NodeBus {
+            id: self.id,
+            memory: &mut self.core.memory,
+            world: &self.world,
+            peripheral_wait,
+        };
         self.core.dma.next_action(&mut bus).max(self.now)
     }
 
@@ -264,9 +294,18 @@ impl<'y> SimMachine<'y> {
         for note in notes {
             match note {
                 DmaNote::Tcint(n) => self.core.regs.iif.0 |= Iif::dmaint_flag(n),
-                DmaNote::Busy { channel, start, end } => {
+                DmaNote::Busy {
+                    channel,
+                    start,
+                    end,
+                } => {
                     let node = self.id;
-                    self.world.borrow_mut().trace(TraceEvent::DmaBusy { node, channel, start, end });
+                    self.world.borrow_mut().trace(TraceEvent::DmaBusy {
+                        node,
+                        channel,
+                        start,
+                        end,
+                    });
                 }
             }
         }
@@ -276,6 +315,9 @@ impl<'y> SimMachine<'y> {
     /// IIE bits 1–24: the four comm-port events of port `port` (ICFULL, ICRDY, OCRDY,
     /// OCEMPTY in bits 0–3 of the result).
     fn port_irq_bits(&self, port: u8) -> u32 {
+        if self.connected & (1 << port) == 0 {
+            return 0;
+        }
         (self.core.regs.iie.0 >> (1 + 4 * port as u32)) & 0xF
     }
 
@@ -394,15 +436,15 @@ impl<'y> SimMachine<'y> {
     fn wait(
         &mut self,
         deadline: Cycle,
-        reason: WaitReason,
+        reason: WaitCause,
         on_input: u8,
         on_output: u8,
         on_change: u8,
     ) {
         let kind = match reason {
-            WaitReason::InputFifo { port } => WaitKind::Input(port),
-            WaitReason::OutputFifo { port } => WaitKind::Output(port),
-            _ => WaitKind::Idle,
+            WaitCause::Input(port) => WaitKind::Input(port),
+            WaitCause::Output(port) => WaitKind::Output(port),
+            WaitCause::Idle { .. } => WaitKind::Idle,
         };
         let since = self.now;
         {
@@ -415,6 +457,7 @@ impl<'y> SimMachine<'y> {
                 on_output,
                 on_change,
                 token: 0,
+                queued: crate::time::NEVER,
             };
             w.begin_wait(self.id, self.now, wait);
             w.log(LogEntry::Suspend {
@@ -427,7 +470,12 @@ impl<'y> SimMachine<'y> {
         let r = self.yielder.suspend(Yield::Wait);
         self.resumed(r);
         let (node, until) = (self.id, self.now);
-        self.world.borrow_mut().trace(TraceEvent::Wait { node, kind, since, until });
+        self.world.borrow_mut().trace(TraceEvent::Wait {
+            node,
+            kind,
+            since,
+            until,
+        });
     }
 
     /// Stops the run with an error. Does not return.
@@ -525,7 +573,12 @@ impl<'y> SimMachine<'y> {
         self.drain();
         self.depth -= 1;
         let (node, vector, end) = (self.id, irq.vector(), self.now);
-        self.world.borrow_mut().trace(TraceEvent::Interrupt { node, vector, start, end });
+        self.world.borrow_mut().trace(TraceEvent::Interrupt {
+            node,
+            vector,
+            start,
+            end,
+        });
         // RETI: GIE from PGIE.
         let st = self.core.regs.st;
         self.core.regs.st = st.with(St::GIE, st.pgie());
@@ -693,9 +746,17 @@ impl<'y> SimMachine<'y> {
                 return v;
             }
             let deadline = self.world.borrow_mut().port_ready_at(self.id, port, true);
-            let deadline = self.with_dma_deadline(deadline.unwrap_or(crate::time::NEVER)).max(self.now);
+            let deadline = self
+                .with_dma_deadline(deadline.unwrap_or(crate::time::NEVER))
+                .max(self.now);
             let (dma_in, dma_out) = self.core.dma.stalled_ports();
-            self.wait(deadline, WaitReason::InputFifo { port }, (1 << port) | dma_in, dma_out, 0);
+            self.wait(
+                deadline,
+                WaitCause::Input(port),
+                (1 << port) | dma_in,
+                dma_out,
+                0,
+            );
         }
     }
 
@@ -712,9 +773,17 @@ impl<'y> SimMachine<'y> {
                 return;
             }
             let deadline = self.world.borrow_mut().port_ready_at(self.id, port, false);
-            let deadline = self.with_dma_deadline(deadline.unwrap_or(crate::time::NEVER)).max(self.now);
+            let deadline = self
+                .with_dma_deadline(deadline.unwrap_or(crate::time::NEVER))
+                .max(self.now);
             let (dma_in, dma_out) = self.core.dma.stalled_ports();
-            self.wait(deadline, WaitReason::OutputFifo { port }, dma_in, (1 << port) | dma_out, 0);
+            self.wait(
+                deadline,
+                WaitCause::Output(port),
+                dma_in,
+                (1 << port) | dma_out,
+                0,
+            );
         }
     }
 
@@ -900,11 +969,17 @@ impl Machine for SimMachine<'_> {
                 }
             }
             let (dma_in, dma_out) = self.core.dma.stalled_ports();
-            let reason = WaitReason::Idle {
-                enabled: self.core.enabled_sources(),
-                gie: true,
+            let reason = WaitCause::Idle {
+                iie: self.core.regs.iie.0,
+                iif: self.core.regs.iif.0,
             };
-            self.wait(deadline, reason, on_input | dma_in, on_output | dma_out, on_change);
+            self.wait(
+                deadline,
+                reason,
+                on_input | dma_in,
+                on_output | dma_out,
+                on_change,
+            );
         }
         self.plan_sync();
         self.leave();
@@ -937,7 +1012,12 @@ impl Machine for SimMachine<'_> {
         self.drain();
         self.core.annotations.push((self.now, tag, value));
         let (node, cycle) = (self.id, self.now);
-        self.world.borrow_mut().trace(TraceEvent::Annotation { node, cycle, tag, value });
+        self.world.borrow_mut().trace(TraceEvent::Annotation {
+            node,
+            cycle,
+            tag,
+            value,
+        });
     }
 }
 
@@ -965,10 +1045,16 @@ struct NodeBus<'a> {
 impl DmaBus for NodeBus<'_> {
     fn read(&mut self, addr: u32, t: Cycle) -> Result<Option<(u32, Cycle)>, Fault> {
         match self.memory.place(addr, false) {
-            Ok(Place::Local { region, index, wait }) => Ok(Some((self.memory.get(region, index), 1 + wait as Cycle))),
+            Ok(Place::Local {
+                region,
+                index,
+                wait,
+            }) => Ok(Some((self.memory.get(region, index), 1 + wait as Cycle))),
             Ok(Place::Global { index, wait }) => {
                 let mut w = self.world.borrow_mut();
-                let Some(g) = w.global.as_mut() else { return Ok(Some((0, 1))) };
+                let Some(g) = w.global.as_mut() else {
+                    return Ok(Some((0, 1)));
+                };
                 let done = g.arbitrate(t, 1 + wait as Cycle);
                 Ok(Some((g.get(index), done - t)))
             }
@@ -977,21 +1063,32 @@ impl DmaBus for NodeBus<'_> {
                     let v = self.world.borrow_mut().port_try_read(self.id, p, t);
                     Ok(v.map(|v| (v, 1 + self.peripheral_wait)))
                 }
-                _ => Err(Fault::Unsupported { what: format!("DMA read of peripheral register {addr:#010x}") }),
+                _ => Err(Fault::Unsupported {
+                    what: format!("DMA read of peripheral register {addr:#010x}"),
+                }),
             },
-            Err(error) => Err(Fault::Memory { access: Access::Read, error }),
+            Err(error) => Err(Fault::Memory {
+                access: Access::Read,
+                error,
+            }),
         }
     }
 
     fn write(&mut self, addr: u32, value: u32, t: Cycle) -> Result<Option<Cycle>, Fault> {
         match self.memory.place(addr, true) {
-            Ok(Place::Local { region, index, wait }) => {
+            Ok(Place::Local {
+                region,
+                index,
+                wait,
+            }) => {
                 self.memory.set(region, index, value);
                 Ok(Some(1 + wait as Cycle))
             }
             Ok(Place::Global { index, wait }) => {
                 let mut w = self.world.borrow_mut();
-                let Some(g) = w.global.as_mut() else { return Ok(Some(1)) };
+                let Some(g) = w.global.as_mut() else {
+                    return Ok(Some(1));
+                };
                 let done = g.arbitrate(t, 1 + wait as Cycle);
                 g.set(index, value);
                 Ok(Some(done - t))
@@ -1001,9 +1098,14 @@ impl DmaBus for NodeBus<'_> {
                     let ok = self.world.borrow_mut().port_try_write(self.id, p, t, value);
                     Ok(ok.then_some(1 + self.peripheral_wait))
                 }
-                _ => Err(Fault::Unsupported { what: format!("DMA write of peripheral register {addr:#010x}") }),
+                _ => Err(Fault::Unsupported {
+                    what: format!("DMA write of peripheral register {addr:#010x}"),
+                }),
             },
-            Err(error) => Err(Fault::Memory { access: Access::Write, error }),
+            Err(error) => Err(Fault::Memory {
+                access: Access::Write,
+                error,
+            }),
         }
     }
 

@@ -138,22 +138,26 @@ impl NodeCore {
         }
         None
     }
-
     /// The enabled interrupt sources, for wait reports.
     pub(crate) fn enabled_sources(&self) -> Vec<Interrupt> {
-        let mut v = Vec::new();
-        for vec in 0..0x40 {
-            if let Some(irq) = Interrupt::from_vector(vec) {
-                let on = match irq {
-                    Interrupt::Nmi => false,
-                    Interrupt::Iiof(n) => self.regs.iif.has(Iif::func(n) | Iif::eiiof(n)),
-                    other => self.regs.iie.enables(other),
-                };
-                if on {
-                    v.push(irq);
-                }
+        enabled_sources(self.regs.iie, self.regs.iif)
+    }
+}
+
+/// The interrupt sources `iie` and `iif` enable, for wait reports.
+pub(crate) fn enabled_sources(iie: c40::regs::Iie, iif: Iif) -> Vec<Interrupt> {
+    let mut v = Vec::new();
+    for vec in 0..0x40 {
+        if let Some(irq) = Interrupt::from_vector(vec) {
+            let on = match irq {
+                Interrupt::Nmi => false,
+                Interrupt::Iiof(n) => iif.has(Iif::func(n) | Iif::eiiof(n)),
+                other => iie.enables(other),
+            };
+            if on {
+                v.push(irq);
             }
         }
-        v
     }
+    v
 }

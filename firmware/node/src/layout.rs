@@ -65,11 +65,19 @@ pub(crate) const CACHE_LOADED: u32 = 2;
 pub(crate) const OBJR_HEADERS: Addr = CACHE_TABLE + MAX_NODES as u32 * CACHE_ENTRY;
 pub(crate) const OBJR_HEADER_WORDS: u32 = 8;
 /// Small message buffers.
-pub(crate) const SMALL: Pool = Pool { base: OBJR_HEADERS + MAX_NODES as u32 * OBJR_HEADER_WORDS, count: 16, size: 48 };
+pub(crate) const SMALL: Pool = Pool {
+    base: OBJR_HEADERS + MAX_NODES as u32 * OBJR_HEADER_WORDS,
+    count: 16,
+    size: 48,
+};
 /// The largest block the root hands out (`ppds_root::MAX_BLOCK`).
 pub const MAX_BLOCK: u32 = 2048;
 /// IMAGE buffers: done word, header, four corners, pixels.
-pub(crate) const IMAGE: Pool = Pool { base: SMALL.base + SMALL.count * SMALL.size, count: 2, size: 1 + 4 + 4 + MAX_BLOCK };
+pub(crate) const IMAGE: Pool = Pool {
+    base: SMALL.base + SMALL.count * SMALL.size,
+    count: 2,
+    size: 1 + 4 + 4 + MAX_BLOCK,
+};
 /// First word of the scene memory.
 pub const MEMORY_BASE: Addr = IMAGE.base + IMAGE.count * IMAGE.size;
 /// One past the last word of local SRAM.

@@ -62,7 +62,10 @@ impl<S: Scalar> ppds_raytrace::Observer<S> for Quiet {}
 impl<S: Scalar> Worker<S> {
     /// The program with its configuration.
     pub fn new(cfg: WorkerConfig) -> Worker<S> {
-        Worker { cfg, _s: PhantomData }
+        Worker {
+            cfg,
+            _s: PhantomData,
+        }
     }
 
     /// Runs the worker until the root sends STOP.
@@ -123,7 +126,9 @@ impl<S: Scalar> Worker<S> {
             }
         }
         for other in net.workers().filter(|&o| o != net.me) {
-            SMALL.send(m, &net, &mb, other, MsgType::Bv, 1 + 6 * w, |_, i| bv[i as usize]);
+            SMALL.send(m, &net, &mb, other, MsgType::Bv, 1 + 6 * w, |_, i| {
+                bv[i as usize]
+            });
         }
         let others = net.worker_count().saturating_sub(1);
         wait_until(m, |m| m.read(G_BV_COUNT) >= others);
@@ -137,8 +142,16 @@ impl<S: Scalar> Worker<S> {
         };
         let flags = m.read(G_RUN_FLAGS);
         let opts = Options {
-            search: if flags & 2 != 0 { Search::LocalFirst } else { Search::Nearest },
-            format: if flags & 1 != 0 { PixelFormat::Rgb } else { PixelFormat::Grey },
+            search: if flags & 2 != 0 {
+                Search::LocalFirst
+            } else {
+                Search::Nearest
+            },
+            format: if flags & 1 != 0 {
+                PixelFormat::Rgb
+            } else {
+                PixelFormat::Grey
+            },
             shadow_cache: true,
         };
         let mut which = 0u32;
@@ -150,7 +163,15 @@ impl<S: Scalar> Worker<S> {
             which ^= 1;
             wait_until(m, |m| m.read(buf) == 1);
             m.write(buf, 0);
-            trace_block::<S, M>(m, &net, &mb, &scene, opts, block, buf + 1 + HEADER_WORDS as u32 + 4);
+            trace_block::<S, M>(
+                m,
+                &net,
+                &mb,
+                &scene,
+                opts,
+                block,
+                buf + 1 + HEADER_WORDS as u32 + 4,
+            );
             let [x0, y0, x1, y1] = block;
             let pixels = (x1 - x0 + 1) * (y1 - y0 + 1);
             let h = Header::new(PC, MsgType::Image, net.me, 4 + pixels);
@@ -158,8 +179,12 @@ impl<S: Scalar> Worker<S> {
             for (i, word) in h.words().into_iter().chain(block).enumerate() {
                 m.write(msg + i as u32, word);
             }
-            let Some(port) = net.port_to(PC) else { m.fault("no route to the root", net.root) };
-            wait_until(m, |m| mb.send(m, port, msg, HEADER_WORDS as u32 + 4 + pixels, buf));
+            let Some(port) = net.port_to(PC) else {
+                m.fault("no route to the root", net.root)
+            };
+            wait_until(m, |m| {
+                mb.send(m, port, msg, HEADER_WORDS as u32 + 4 + pixels, buf)
+            });
             m.annotate(note::BLOCK_TRACED, pixels);
             SMALL.send(m, &net, &mb, net.root, MsgType::Rq, 0, |_, _| 0);
         }
@@ -211,7 +236,13 @@ fn load_net<M: Machine>(m: &mut M) -> NetConfig {
     for (i, r) in routes.iter_mut().enumerate() {
         *r = m.read(CFG + 4 + i as u32) as u8;
     }
-    NetConfig { me: m.read(CFG), root: m.read(CFG + 1), nodes: m.read(CFG + 2), routes, pc_port: m.read(CFG + 3) as u8 }
+    NetConfig {
+        me: m.read(CFG),
+        root: m.read(CFG + 1),
+        nodes: m.read(CFG + 2),
+        routes,
+        pc_port: m.read(CFG + 3) as u8,
+    }
 }
 
 fn pending_pack<M: Machine>(m: &mut M) -> bool {
@@ -225,7 +256,12 @@ fn pop_pack<M: Machine>(m: &mut M) -> Option<[u32; 4]> {
             return None;
         }
         let slot = PACK_RING + (h % PACK_SLOTS) * 5;
-        let b = [m.read(slot), m.read(slot + 1), m.read(slot + 2), m.read(slot + 3)];
+        let b = [
+            m.read(slot),
+            m.read(slot + 1),
+            m.read(slot + 2),
+            m.read(slot + 3),
+        ];
         m.write(G_PACK_HEAD, h.wrapping_add(1));
         Some(b)
     })
@@ -235,15 +271,24 @@ fn pop_pack<M: Machine>(m: &mut M) -> Option<[u32; 4]> {
 /// is here, else its stand-in. Returns how many.
 fn spaces<M: Machine>(m: &mut M, net: &NetConfig, out: &mut [Hierarchy; MAX_NODES]) -> usize {
     let mut n = 0;
-    out[n] = Hierarchy { base: m.read(G_OWN_BASE), root: m.read(G_OWN_ROOT) };
+    out[n] = Hierarchy {
+        base: m.read(G_OWN_BASE),
+        root: m.read(G_OWN_ROOT),
+    };
     n += 1;
     for other in net.workers().filter(|&o| o != net.me) {
         m.charge(Overhead::LoopIteration);
         let e = CACHE_TABLE + other * CACHE_ENTRY;
         out[n] = if m.read(e) == CACHE_LOADED {
-            Hierarchy { base: m.read(e + 1), root: m.read(e + 2) }
+            Hierarchy {
+                base: m.read(e + 1),
+                root: m.read(e + 2),
+            }
         } else {
-            Hierarchy { base: m.read(e + 3), root: m.read(e + 4) }
+            Hierarchy {
+                base: m.read(e + 3),
+                root: m.read(e + 4),
+            }
         };
         n += 1;
     }
@@ -288,7 +333,10 @@ fn trace_block<S: Scalar, M: Machine>(
                     retries += 1;
                     if retries > 2 * net.nodes {
                         // Every memory this pixel needs cannot be in the cache at once.
-                        m.fault("the cache cannot hold the remote memories one pixel needs", owner);
+                        m.fault(
+                            "the cache cannot hold the remote memories one pixel needs",
+                            owner,
+                        );
                     }
                     fetch(m, net, mb, owner);
                     m.annotate(note::RETRACE, 1);
@@ -314,7 +362,12 @@ fn fetch<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, owner: u32) {
 /// Serves the memory requests recorded before the hierarchy was built.
 fn serve_pending<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox) {
     m.critical(|m| {
-        let pending = [m.read(G_REQ_PENDING), m.read(G_REQ_PENDING + 1), m.read(G_REQ_PENDING + 2), m.read(G_REQ_PENDING + 3)];
+        let pending = [
+            m.read(G_REQ_PENDING),
+            m.read(G_REQ_PENDING + 1),
+            m.read(G_REQ_PENDING + 2),
+            m.read(G_REQ_PENDING + 3),
+        ];
         for (k, word) in pending.into_iter().enumerate() {
             for b in 0..32 {
                 if word & (1 << b) != 0 {
@@ -333,7 +386,9 @@ fn serve_pending<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox) {
 /// for DMA (never blocking, so it is safe in an interrupt routine).
 fn serve<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, requester: u32) {
     m.charge(Overhead::Call);
-    let Some(port) = net.port_to(requester) else { m.fault("REQMEM from a node with no route", requester) };
+    let Some(port) = net.port_to(requester) else {
+        m.fault("REQMEM from a node with no route", requester)
+    };
     let perm = Arena::from_words(load4(m, G_PERM));
     let image = perm.base();
     let len = perm.used();
@@ -344,10 +399,16 @@ fn serve<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, requester: u32) {
     }
     m.write(hdr, 0);
     let h = Header::new(requester, MsgType::RemoteObject, net.me, 3 + len);
-    for (i, word) in h.words().into_iter().chain([net.me, m.read(G_OWN_ROOT), len]).enumerate() {
+    for (i, word) in h
+        .words()
+        .into_iter()
+        .chain([net.me, m.read(G_OWN_ROOT), len])
+        .enumerate()
+    {
         m.write(hdr + 1 + i as u32, word);
     }
-    if !mb.send(m, port, hdr + 1, HEADER_WORDS as u32 + 3, hdr) || !mb.send(m, port, image, len, 0) {
+    if !mb.send(m, port, hdr + 1, HEADER_WORDS as u32 + 3, hdr) || !mb.send(m, port, image, len, 0)
+    {
         m.fault("memory-transfer queue full", requester);
     }
 }
@@ -355,8 +416,14 @@ fn serve<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, requester: u32) {
 // ---- interrupt routines ------------------------------------------------------------
 
 fn install<S: Scalar, M: Machine>(m: &mut M) {
-    let h: [c40::machine::Handler<M>; 6] =
-        [cpuint::<S, M, 0>, cpuint::<S, M, 1>, cpuint::<S, M, 2>, cpuint::<S, M, 3>, cpuint::<S, M, 4>, cpuint::<S, M, 5>];
+    let h: [c40::machine::Handler<M>; 6] = [
+        cpuint::<S, M, 0>,
+        cpuint::<S, M, 1>,
+        cpuint::<S, M, 2>,
+        cpuint::<S, M, 3>,
+        cpuint::<S, M, 4>,
+        cpuint::<S, M, 5>,
+    ];
     for (p, f) in h.into_iter().enumerate() {
         m.install_handler(Interrupt::IcRdy(p as u8).vector(), f);
     }
@@ -381,7 +448,9 @@ fn read_vec<S: Scalar, M: Machine>(m: &mut M, port: u8) -> Vec3<S> {
 fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
     let net = load_net(m);
     let mb = Mailbox::at(MAILBOX);
-    let Some(h) = mailbox::receive(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32) else { return };
+    let Some(h) = mailbox::receive(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32) else {
+        return;
+    };
     let w = S::WORDS as u32;
     match h.msg_type() {
         Some(MsgType::View) => {
@@ -401,7 +470,17 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
                 Ok(s) => s,
                 Err(e) => fail(m, e),
             };
-            if let Err(e) = scene.set_view(m, &Camera { from, at, up, angle }, width, height) {
+            if let Err(e) = scene.set_view(
+                m,
+                &Camera {
+                    from,
+                    at,
+                    up,
+                    angle,
+                },
+                width,
+                height,
+            ) {
                 fail(m, e);
             }
             scene.set_background(m, bg);
@@ -444,7 +523,18 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             let kt = read_scalar(m, PORT);
             let ior = read_scalar(m, PORT);
             if let Some(scene) = open_scene::<S, M>(m) {
-                if let Err(e) = scene.set_surface(m, i, &Surface { color, kd, ks, shine, kt, ior }) {
+                if let Err(e) = scene.set_surface(
+                    m,
+                    i,
+                    &Surface {
+                        color,
+                        kd,
+                        ks,
+                        shine,
+                        kt,
+                        ior,
+                    },
+                ) {
                     fail(m, e);
                 }
             }
@@ -474,7 +564,10 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
                 m.fault("BV from an unknown node", node);
             }
             let stubs = m.read(G_STUBS);
-            let mut arena = Arena::new(stubs + node * ppds_raytrace::layout::obj::header(w), ppds_raytrace::layout::obj::header(w));
+            let mut arena = Arena::new(
+                stubs + node * ppds_raytrace::layout::obj::header(w),
+                ppds_raytrace::layout::obj::header(w),
+            );
             match store_remote::<S, M>(m, &mut arena, node, node, &e) {
                 Ok(stand_in) => {
                     let t = CACHE_TABLE + node * CACHE_ENTRY;
@@ -557,7 +650,9 @@ fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: u8, len: u32) {
             if 4 + n * 3 * w != len {
                 m.fault("polygon message length does not match its vertex count", n);
             }
-            store_polygon(m, &mut perm, id, surface, n, |m, _| read_vec::<S, M>(m, port))
+            store_polygon(m, &mut perm, id, surface, n, |m, _| {
+                read_vec::<S, M>(m, port)
+            })
         }
         Some(MsgType::Patch) => {
             let mut v = [Vec3::zero(); 3];

@@ -74,7 +74,14 @@ impl Mailbox {
 
     /// Enqueues the forwarding of `len` payload words from input port `from` to `port`,
     /// after the header (already read) stored at `header` (4 words).
-    pub fn forward<M: Machine>(&self, m: &mut M, port: u8, header: Addr, from: u8, len: u32) -> bool {
+    pub fn forward<M: Machine>(
+        &self,
+        m: &mut M,
+        port: u8,
+        header: Addr,
+        from: u8,
+        len: u32,
+    ) -> bool {
         m.critical(|m| {
             self.push(m, port, [header, HEADER_WORDS as u32, 0, FROM_MEMORY])
                 && self.push(m, port, [0, len, 0, from as u32])

@@ -25,7 +25,12 @@ pub struct Header {
 impl Header {
     /// A header.
     pub const fn new(destination: u32, kind: MsgType, source: u32, length: u32) -> Header {
-        Header { destination, kind: kind as u32, source, length }
+        Header {
+            destination,
+            kind: kind as u32,
+            source,
+            length,
+        }
     }
     /// The header's words in wire order.
     pub const fn words(&self) -> [u32; HEADER_WORDS] {
@@ -33,7 +38,12 @@ impl Header {
     }
     /// A header from its words.
     pub const fn from_words(w: [u32; HEADER_WORDS]) -> Header {
-        Header { destination: w[0], kind: w[1], source: w[2], length: w[3] }
+        Header {
+            destination: w[0],
+            kind: w[1],
+            source: w[2],
+            length: w[3],
+        }
     }
     /// The message type, if the code is known.
     pub const fn msg_type(&self) -> Option<MsgType> {

@@ -29,7 +29,11 @@ impl NetConfig {
     pub fn port_to(&self, d: u32) -> Option<u8> {
         let d = if d == crate::PC { self.root } else { d };
         if d == self.me {
-            return if d == self.root && self.pc_port != NO_ROUTE { Some(self.pc_port) } else { None };
+            return if d == self.root && self.pc_port != NO_ROUTE {
+                Some(self.pc_port)
+            } else {
+                None
+            };
         }
         match self.routes.get(d as usize) {
             Some(&p) if p != NO_ROUTE => Some(p),

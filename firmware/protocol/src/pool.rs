@@ -83,6 +83,8 @@ impl Pool {
             let w = payload(m, i);
             m.write(buf + HEADER_WORDS as u32 + i, w);
         }
-        crate::mailbox::wait_until(m, |m| mailbox.send(m, port, buf, HEADER_WORDS as u32 + len, buf - 1));
+        crate::mailbox::wait_until(m, |m| {
+            mailbox.send(m, port, buf, HEADER_WORDS as u32 + len, buf - 1)
+        });
     }
 }

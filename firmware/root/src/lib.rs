@@ -105,13 +105,24 @@ const SURFACES: Addr = LIGHTS + MAX_LIGHTS * 3 * 2;
 const OBJ_RING: Addr = SURFACES + MAX_SURFACES * 8 * 2;
 const OBJ_SLOTS: u32 = 16;
 /// Small message buffers.
-const SMALL: Pool = Pool { base: OBJ_RING + OBJ_SLOTS * MAX_OBJECT_WORDS, count: 32, size: 48 };
+const SMALL: Pool = Pool {
+    base: OBJ_RING + OBJ_SLOTS * MAX_OBJECT_WORDS,
+    count: 32,
+    size: 48,
+};
 /// Block relay buffers: done word, header, 4 coordinates, pixels.
-const RELAY: Pool = Pool { base: SMALL.base + SMALL.count * SMALL.size, count: 6, size: 1 + 4 + 4 + MAX_BLOCK };
+const RELAY: Pool = Pool {
+    base: SMALL.base + SMALL.count * SMALL.size,
+    count: 6,
+    size: 1 + 4 + 4 + MAX_BLOCK,
+};
 /// The first word past the root's data.
 pub const END: Addr = RELAY.base + RELAY.count * RELAY.size;
 
-const _: () = assert!(END <= LOCAL_SRAM_BASE + 0x1_0000, "the root's data must fit local SRAM");
+const _: () = assert!(
+    END <= LOCAL_SRAM_BASE + 0x1_0000,
+    "the root's data must fit local SRAM"
+);
 
 /// The root program.
 #[derive(Debug)]
@@ -129,7 +140,10 @@ const CFG_WORDS: u32 = 4 + MAX_NODES as u32;
 impl<S: Scalar> Root<S> {
     /// The program with its configuration.
     pub fn new(cfg: RootConfig) -> Root<S> {
-        Root { cfg, _s: PhantomData }
+        Root {
+            cfg,
+            _s: PhantomData,
+        }
     }
 
     /// Runs the root until the PC sends STOP.
@@ -158,16 +172,42 @@ impl<S: Scalar> Root<S> {
         let ns = m.read(G_SURFACES);
         for (index, worker) in net.workers().enumerate() {
             let (view, len) = view_payload(m, w, index as u32, workers);
-            SMALL.send(m, &net, &mb, worker, MsgType::View, len, |_, i| view[i as usize]);
+            SMALL.send(m, &net, &mb, worker, MsgType::View, len, |_, i| {
+                view[i as usize]
+            });
             for l in 0..nl {
-                SMALL.send(m, &net, &mb, worker, MsgType::NodeLight, 1 + 3 * w, |m, i| {
-                    if i == 0 { l } else { m.read(LIGHTS + l * 3 * w + (i - 1)) }
-                });
+                SMALL.send(
+                    m,
+                    &net,
+                    &mb,
+                    worker,
+                    MsgType::NodeLight,
+                    1 + 3 * w,
+                    |m, i| {
+                        if i == 0 {
+                            l
+                        } else {
+                            m.read(LIGHTS + l * 3 * w + (i - 1))
+                        }
+                    },
+                );
             }
             for s in 0..ns {
-                SMALL.send(m, &net, &mb, worker, MsgType::NodeSurface, 1 + 8 * w, |m, i| {
-                    if i == 0 { s } else { m.read(SURFACES + s * 8 * w + (i - 1)) }
-                });
+                SMALL.send(
+                    m,
+                    &net,
+                    &mb,
+                    worker,
+                    MsgType::NodeSurface,
+                    1 + 8 * w,
+                    |m, i| {
+                        if i == 0 {
+                            s
+                        } else {
+                            m.read(SURFACES + s * 8 * w + (i - 1))
+                        }
+                    },
+                );
             }
         }
 
@@ -197,7 +237,9 @@ impl<S: Scalar> Root<S> {
             lobj[2 + j as usize] = m.read(G_SCALARS + S_EPS * w + j);
         }
         for worker in net.workers() {
-            SMALL.send(m, &net, &mb, worker, MsgType::LastObject, 2 + w, |_, i| lobj[i as usize]);
+            SMALL.send(m, &net, &mb, worker, MsgType::LastObject, 2 + w, |_, i| {
+                lobj[i as usize]
+            });
         }
         // Every worker builds its hierarchy, swaps bounds with the others, says GO.
         wait_for(m, |m| m.read(G_GO) >= workers);
@@ -228,7 +270,13 @@ impl<S: Scalar> Root<S> {
                 relieve(m, &net);
                 m.idle();
             }
-            SMALL.send(m, &net, &mb, PC, MsgType::FrameDone, 2, |_, i| if i == 0 { frame } else { total as u32 });
+            SMALL.send(m, &net, &mb, PC, MsgType::FrameDone, 2, |_, i| {
+                if i == 0 {
+                    frame
+                } else {
+                    total as u32
+                }
+            });
             m.annotate(note::FRAME_DONE, frame);
             // Requests that came with the last blocks get WAIT.
             while let Some(who) = next_request(m) {
@@ -267,7 +315,13 @@ fn load_net<M: Machine>(m: &mut M) -> NetConfig {
     for (i, r) in routes.iter_mut().enumerate() {
         *r = m.read(CFG + 4 + i as u32) as u8;
     }
-    NetConfig { me: m.read(CFG), root: m.read(CFG + 1), nodes: m.read(CFG + 2), routes, pc_port: m.read(CFG + 3) as u8 }
+    NetConfig {
+        me: m.read(CFG),
+        root: m.read(CFG + 1),
+        nodes: m.read(CFG + 2),
+        routes,
+        pc_port: m.read(CFG + 3) as u8,
+    }
 }
 
 const _: () = assert!(CFG + CFG_WORDS <= LOCAL_SRAM_BASE + 0x1_0000);
@@ -387,7 +441,9 @@ fn forward_object<S: Scalar, M: Machine>(
     for worker in net.workers() {
         m.charge(Overhead::LoopIteration);
         if mask & (1u128 << worker) != 0 {
-            SMALL.send(m, net, mb, worker, MsgType::Object, len, |m, i| m.read(slot + i));
+            SMALL.send(m, net, mb, worker, MsgType::Object, len, |m, i| {
+                m.read(slot + i)
+            });
         }
     }
 }
@@ -407,7 +463,9 @@ fn hand_out<M: Machine>(
 ) {
     m.charge(Overhead::Call);
     let n = tiles.count();
-    let home = (0..n).find(|&t| tiles.owner[t as usize] as u32 == who).unwrap_or(0);
+    let home = (0..n)
+        .find(|&t| tiles.owner[t as usize] as u32 == who)
+        .unwrap_or(0);
     // Own tiles first, then the others in order from the requester's.
     let mut chosen = None;
     for pass in 0..2 {
@@ -465,8 +523,14 @@ fn relieve<M: Machine>(m: &mut M, net: &NetConfig) {
 // ---- interrupt routines ------------------------------------------------------------
 
 fn install<S: Scalar, M: Machine>(m: &mut M) {
-    let h: [c40::machine::Handler<M>; 6] =
-        [cpuint::<S, M, 0>, cpuint::<S, M, 1>, cpuint::<S, M, 2>, cpuint::<S, M, 3>, cpuint::<S, M, 4>, cpuint::<S, M, 5>];
+    let h: [c40::machine::Handler<M>; 6] = [
+        cpuint::<S, M, 0>,
+        cpuint::<S, M, 1>,
+        cpuint::<S, M, 2>,
+        cpuint::<S, M, 3>,
+        cpuint::<S, M, 4>,
+        cpuint::<S, M, 5>,
+    ];
     for (p, f) in h.into_iter().enumerate() {
         m.install_handler(Interrupt::IcRdy(p as u8).vector(), f);
     }
@@ -484,7 +548,9 @@ fn read_words<M: Machine>(m: &mut M, port: u8, to: Addr, n: u32) {
 fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
     let net = load_net(m);
     let mb = Mailbox::at(MAILBOX);
-    let Some(h) = mailbox::receive(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32) else { return };
+    let Some(h) = mailbox::receive(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32) else {
+        return;
+    };
     let w = S::WORDS as u32;
     let scalars = |m: &mut M, k: u32, n: u32| read_words(m, PORT, G_SCALARS + k * w, n * w);
     match h.msg_type() {
@@ -580,12 +646,21 @@ fn relay_image<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, port: u8, h
     if h.length > 4 + MAX_BLOCK {
         m.fault("IMAGE block larger than the root's relay buffer", h.length);
     }
-    let Some(buf) = (0..RELAY.count).map(|i| RELAY.base + i * RELAY.size).find(|&b| m.read(b) == 1) else {
-        m.fault("no free relay buffer (the port should have been masked)", port as u32);
+    let Some(buf) = (0..RELAY.count)
+        .map(|i| RELAY.base + i * RELAY.size)
+        .find(|&b| m.read(b) == 1)
+    else {
+        m.fault(
+            "no free relay buffer (the port should have been masked)",
+            port as u32,
+        );
     };
     m.write(buf, 0);
     let msg = buf + 1;
-    let relayed = Header { destination: PC, ..h };
+    let relayed = Header {
+        destination: PC,
+        ..h
+    };
     for (i, word) in relayed.words().into_iter().enumerate() {
         m.write(msg + i as u32, word);
     }
@@ -594,7 +669,8 @@ fn relay_image<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, port: u8, h
     let y0 = m.read(msg + 5);
     let x1 = m.read(msg + 6);
     let y1 = m.read(msg + 7);
-    let pixels = (x1.wrapping_sub(x0).wrapping_add(1)).wrapping_mul(y1.wrapping_sub(y0).wrapping_add(1));
+    let pixels =
+        (x1.wrapping_sub(x0).wrapping_add(1)).wrapping_mul(y1.wrapping_sub(y0).wrapping_add(1));
     let got = m.read(G_PIXELS);
     m.write(G_PIXELS, got.wrapping_add(pixels));
     if !mb.send(m, net.pc_port, msg, HEADER_WORDS as u32 + h.length, buf) {

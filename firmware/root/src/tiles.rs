@@ -96,8 +96,16 @@ pub fn assign<S: Scalar>(bounds: &Bounds<S>, tiles: &Tiles, object: &Bounds<S>) 
     let dx = (bounds[0][1] - bounds[0][0]) / cols;
     let dy = (bounds[1][1] - bounds[1][0]) / rows;
     // Tile column and row ranges the object covers (rows count down from the top).
-    let col = |x: S| ((x - bounds[0][0]) / dx).floor_to_i32().clamp(0, tiles.cols as i32 - 1) as u32;
-    let row = |y: S| ((bounds[1][1] - y) / dy).floor_to_i32().clamp(0, tiles.rows as i32 - 1) as u32;
+    let col = |x: S| {
+        ((x - bounds[0][0]) / dx)
+            .floor_to_i32()
+            .clamp(0, tiles.cols as i32 - 1) as u32
+    };
+    let row = |y: S| {
+        ((bounds[1][1] - y) / dy)
+            .floor_to_i32()
+            .clamp(0, tiles.rows as i32 - 1) as u32
+    };
     let (c0, c1) = (col(object[0][0]), col(object[0][1]));
     let (r0, r1) = (row(object[1][1]), row(object[1][0]));
     for r in r0..=r1 {
@@ -122,7 +130,10 @@ mod tests {
         assert_eq!((t.cols, t.rows), (9, 3));
         assert_eq!(t.owner[13], 14);
         assert_eq!(Tiles::for_network(3, 0).owner[..3], [1, 1, 2]);
-        assert_eq!((Tiles::for_network(2, 0).cols, Tiles::for_network(2, 0).rows), (2, 1));
+        assert_eq!(
+            (Tiles::for_network(2, 0).cols, Tiles::for_network(2, 0).rows),
+            (2, 1)
+        );
     }
 
     #[test]
@@ -130,13 +141,25 @@ mod tests {
         let t = Tiles::for_network(4, 0);
         let b: Bounds<f64> = [[-10.0, 10.0], [-10.0, 10.0], [-1.0, 1.0]];
         // Top-left quarter is tile 0 (the root's, merged into node 1).
-        assert_eq!(assign(&b, &t, &[[-9.0, -8.0], [8.0, 9.0], [0.0, 0.0]]), 1 << 1);
+        assert_eq!(
+            assign(&b, &t, &[[-9.0, -8.0], [8.0, 9.0], [0.0, 0.0]]),
+            1 << 1
+        );
         // Bottom-right: tile 3.
-        assert_eq!(assign(&b, &t, &[[8.0, 9.0], [-9.0, -8.0], [0.0, 0.0]]), 1 << 3);
+        assert_eq!(
+            assign(&b, &t, &[[8.0, 9.0], [-9.0, -8.0], [0.0, 0.0]]),
+            1 << 3
+        );
         // Straddling the middle: all three workers.
-        assert_eq!(assign(&b, &t, &[[-1.0, 1.0], [-1.0, 1.0], [0.0, 0.0]]), (1 << 1) | (1 << 2) | (1 << 3));
+        assert_eq!(
+            assign(&b, &t, &[[-1.0, 1.0], [-1.0, 1.0], [0.0, 0.0]]),
+            (1 << 1) | (1 << 2) | (1 << 3)
+        );
         // Outside the bounds: the nearest tile.
-        assert_eq!(assign(&b, &t, &[[30.0, 31.0], [-30.0, -29.0], [0.0, 0.0]]), 1 << 3);
+        assert_eq!(
+            assign(&b, &t, &[[30.0, 31.0], [-30.0, -29.0], [0.0, 0.0]]),
+            1 << 3
+        );
     }
 
     #[test]
