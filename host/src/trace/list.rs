@@ -152,7 +152,12 @@ pub fn write_list<R: Read + Seek, W: Write>(
         ]);
     }
     t.write(&mut out)?;
-    writeln!(out, "{} message{}", ms.len(), if ms.len() == 1 { "" } else { "s" })?;
+    writeln!(
+        out,
+        "{} message{}",
+        ms.len(),
+        if ms.len() == 1 { "" } else { "s" }
+    )?;
     out.flush()?;
     Ok(ms.len())
 }

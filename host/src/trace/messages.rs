@@ -100,8 +100,8 @@ impl Assembler {
         }
         m.words += 1;
         m.end = w.complete;
-        m.busy += w.complete.saturating_sub(w.start);
-        m.stall += w.proceed.saturating_sub(w.start);
+        m.busy = m.busy.saturating_add(w.complete.saturating_sub(w.start));
+        m.stall = m.stall.saturating_add(w.proceed.saturating_sub(w.start));
         if m.words == HEADER_WORDS as u64 {
             m.header = Some(Header::from_words(p.header));
         }

@@ -54,7 +54,7 @@ pub fn write_summary<R: Read + Seek, W: Write>(
         let r = types.entry(m.header.map(|h| h.kind)).or_default();
         r.count += 1;
         r.words += m.words;
-        r.busy += m.busy;
+        r.busy = r.busy.saturating_add(m.busy);
     };
     let events = each_event(reader, |e| {
         trace_end = trace_end.max(event_end(e));
@@ -62,8 +62,12 @@ pub fn write_summary<R: Read + Seek, W: Write>(
             TraceEvent::Word { link, word } => {
                 let d = &mut dirs[link][word.from.index()];
                 d.words += 1;
-                d.busy += word.complete - word.start;
-                d.stall += word.proceed - word.start;
+                d.busy = d
+                    .busy
+                    .saturating_add(word.complete.saturating_sub(word.start));
+                d.stall = d
+                    .stall
+                    .saturating_add(word.proceed.saturating_sub(word.start));
                 if let Some(m) = asm.word(link, &word) {
                     add_msg(&mut types, m);
                 }
@@ -130,7 +134,10 @@ pub fn write_summary<R: Read + Seek, W: Write>(
     t.write(&mut out)?;
 
     writeln!(out, "\nmessage types")?;
-    let total_busy: Cycle = dirs.iter().flatten().map(|d| d.busy).sum();
+    let total_busy: Cycle = dirs
+        .iter()
+        .flatten()
+        .fold(0, |a: Cycle, d| a.saturating_add(d.busy));
     let mut t = Table::new(&["type", "code", "count", "words", "link time"]);
     for (code, r) in &types {
         t.row(vec![

@@ -122,7 +122,7 @@ pub(crate) fn cpu_spans(
 
 /// Cycles per top-level kind: compute, idle, input wait, output wait, interrupt.
 pub(crate) fn cpu_totals(spans: &[Span<Cpu>]) -> [Cycle; 5] {
-    let mut t = [0; 5];
+    let mut t: [Cycle; 5] = [0; 5];
     for s in spans.iter().filter(|s| s.depth == 0) {
         let i = match s.kind {
             Cpu::Compute => 0,
@@ -131,7 +131,7 @@ pub(crate) fn cpu_totals(spans: &[Span<Cpu>]) -> [Cycle; 5] {
             Cpu::Output(_) => 3,
             Cpu::Interrupt(_) => 4,
         };
-        t[i] += s.end - s.start;
+        t[i] = t[i].saturating_add(s.end - s.start);
     }
     t
 }

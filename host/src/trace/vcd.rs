@@ -43,6 +43,13 @@ const NS_PER_TICK: u64 = NS_PER_CYCLE / TICKS_PER_CYCLE;
 /// guard against windows no one could look at, and against overflow.
 pub const MAX_REPLAY_CYCLES: Cycle = 1 << 40;
 
+/// The longest word or handover time the model is run with.
+pub const MAX_TIMING_CYCLES: Cycle = 1 << 16;
+
+/// The latest cycle the model is run to (its ticks and the VCD's nanoseconds then fit in
+/// 64 bits with room to spare).
+pub const MAX_CYCLE: Cycle = 1 << 56;
+
 /// Cycles replayed between two takes of the model's edges (bounds memory on long replays).
 const CHUNK_CYCLES: Cycle = 1 << 16;
 
@@ -175,6 +182,11 @@ pub fn write_vcd<R: Read + Seek, W: Write>(
     })?;
     // The window ends with the trace: the run moved nothing after its last event.
     let to = opts.to.unwrap_or(trace_end).min(trace_end.max(from));
+    if to > MAX_CYCLE {
+        return Err(ExportError::Options(format!(
+            "cycle {to} is beyond the {MAX_CYCLE} cycles (about 91 emulated years) the signal-level model can date: choose a window with --from and --to"
+        )));
+    }
     if to < from {
         return Err(ExportError::Options(format!(
             "the window ends (cycle {to}) before it starts (cycle {from})"
@@ -268,7 +280,7 @@ pub fn write_vcd<R: Read + Seek, W: Write>(
             sheet.change(s, p.to_board, Val::Bit(to_board as u8));
             sheet.change(s, p.strobe, Val::Bit(1));
             sheet.change(s, p.busy, Val::Bit(1));
-            sheet.change(s + pulse, p.strobe, Val::Bit(0));
+            sheet.change(s.saturating_add(pulse), p.strobe, Val::Bit(0));
             sheet.change(e, p.busy, Val::Bit(0));
         }
     }
@@ -369,6 +381,12 @@ fn link_timing(header: &TraceHeader, l: usize, s: &Scan) -> Result<LinkTiming, E
             "link {l}: the recorded timing cannot be modelled: {e}"
         ))
     })?;
+    if t.word_cycles > MAX_TIMING_CYCLES || t.handover_cycles > MAX_TIMING_CYCLES {
+        return Err(ExportError::Options(format!(
+            "link {l}: the recorded timing (word {} cycles, handover {} cycles) is beyond the {MAX_TIMING_CYCLES} cycles the model runs",
+            t.word_cycles, t.handover_cycles
+        )));
+    }
     Ok(t)
 }
 
