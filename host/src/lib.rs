@@ -3,7 +3,10 @@
 
 pub mod image;
 pub mod nff;
+pub mod pc;
 pub mod reference;
+pub mod report;
+pub mod run;
 pub mod scene;
 pub mod spd;
 pub mod trace;

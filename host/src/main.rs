@@ -1,1 +1,339 @@
-fn main() {}
+//! The `ppds` command line (`docs/host.md`, "The command line").
+//!
+//! ```text
+//! ppds run [SCENE.nff] [--nodes N] [--frames K] [--size WxH] [--seed S] [--out DIR]
+//!          [--scalar c40|f32|f64] [--quantum Q] [--topology FILE] [--trace FILE]
+//!          [--json FILE] [--rgb] [--speed X] [--quiet]
+//! ppds trace …
+//! ```
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use ppds_host::run::{self, RunError, RunOptions, ScalarKind};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// A TI PPDS of four TMS320C40s, emulated, running the parallel ray tracer of a 1994
+/// thesis, driven by a PC over a 166 KB/s printer port.
+#[derive(Debug, Parser)]
+#[command(name = "ppds", version, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Render a scene on the emulated board: PNG frames and a per-frame report.
+    ///
+    /// With no scene, renders the built-in thesis-20 scene (20 spheres, 640x480, 10
+    /// frames) on the PPDS (root and 3 workers): the thesis's run.
+    Run(RunArgs),
+    /// Inspect and export a recorded trace (VCD, Perfetto, summary, message list).
+    Trace(TraceArgs),
+}
+
+/// The firmware's arithmetic.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum ScalarArg {
+    /// The C40's own 40-bit floating point (single precision in memory).
+    C40,
+    /// IEEE single precision, timed as the C40.
+    F32,
+    /// IEEE double precision, timed as the C40.
+    F64,
+}
+
+impl From<ScalarArg> for ScalarKind {
+    fn from(s: ScalarArg) -> ScalarKind {
+        match s {
+            ScalarArg::C40 => ScalarKind::C40,
+            ScalarArg::F32 => ScalarKind::F32,
+            ScalarArg::F64 => ScalarKind::F64,
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+struct RunArgs {
+    /// The scene, an NFF file [default: the built-in thesis-20 scene].
+    #[arg(value_name = "SCENE.nff")]
+    scene: Option<PathBuf>,
+    /// Worker nodes: 1 to 3 use the PPDS wiring, more a 3-D (or 2-D) grid [default: 3].
+    #[arg(long, value_name = "N", conflicts_with = "topology",
+          value_parser = clap::value_parser!(u32).range(1..=127))]
+    nodes: Option<u32>,
+    /// Frames to render [default: 10 for the built-in scene, 1 for a scene file].
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    frames: Option<u32>,
+    /// Image size, for example 640x480 [default: the scene's resolution].
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    size: Option<(u32, u32)>,
+    /// The seed of the run (random motion), written into the report and trace.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    seed: u32,
+    /// Directory for the PNG frames (frame-0001.png, …).
+    #[arg(long, value_name = "DIR", default_value = "out")]
+    out: PathBuf,
+    /// The firmware's arithmetic.
+    #[arg(long, value_enum, default_value_t = ScalarArg::C40)]
+    scalar: ScalarArg,
+    /// The scheduler's quantum in H1 cycles (5, one comm-port word, is the reference).
+    #[arg(long, value_name = "Q")]
+    quantum: Option<u64>,
+    /// A topology file (TOML, docs/topology.md) instead of --nodes.
+    #[arg(long, value_name = "FILE")]
+    topology: Option<PathBuf>,
+    /// Record every link word, handover, wait and printer-port byte to a trace file.
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
+    /// Write the report as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// RGB pixels instead of the thesis's 8-bit grey.
+    #[arg(long)]
+    rgb: bool,
+    /// Speed of the random motion, scene units per frame.
+    #[arg(long, value_name = "X", default_value_t = 1.0, value_parser = parse_speed)]
+    speed: f64,
+    /// No progress lines on stderr.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Debug, Args)]
+struct TraceArgs {
+    /// The trace command and its arguments.
+    #[arg(
+        trailing_var_arg = true,
+        allow_hyphen_values = true,
+        value_name = "ARGS"
+    )]
+    args: Vec<String>,
+}
+
+/// `WxH` with both sides 1 to 65 536.
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("{s:?} is not a size: write WIDTHxHEIGHT, for example 640x480");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let side = |t: &str, what: &str| -> Result<u32, String> {
+        let t = t.trim();
+        if t.is_empty() || !t.bytes().all(|b| b.is_ascii_digit()) {
+            return Err(bad());
+        }
+        match t.parse::<u32>() {
+            Ok(v) if (1..=65_536).contains(&v) => Ok(v),
+            _ => Err(format!("{s:?}: the {what} must be 1 to 65536")),
+        }
+    };
+    Ok((side(w, "width")?, side(h, "height")?))
+}
+
+/// A finite speed, at least 0.
+fn parse_speed(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "{s:?} is not a speed (a number of scene units per frame, at least 0)"
+        )),
+    }
+}
+
+impl RunArgs {
+    fn options(&self) -> RunOptions {
+        RunOptions {
+            scene: self.scene.clone(),
+            workers: self.nodes,
+            topology: self.topology.clone(),
+            frames: self.frames,
+            size: self.size,
+            seed: self.seed,
+            out: Some(self.out.clone()),
+            scalar: self.scalar.into(),
+            quantum: self.quantum,
+            trace: self.trace.clone(),
+            json: self.json.clone(),
+            progress: !self.quiet,
+            keep_frames: false,
+            rgb: self.rgb,
+            speed: self.speed,
+            ..RunOptions::default()
+        }
+    }
+}
+
+fn run_command(a: &RunArgs) -> ExitCode {
+    let opts = a.options();
+    if opts.progress {
+        eprintln!(
+            "ppds: rendering {} on {} ({} arithmetic); frames go to {}",
+            opts.scene
+                .as_ref()
+                .map_or(run::THESIS_20_NAME.to_string(), |p| p.display().to_string()),
+            match (&opts.topology, opts.workers) {
+                (Some(t), _) => t.display().to_string(),
+                (None, Some(n)) => format!("{n} worker(s)"),
+                (None, None) => "the PPDS (3 workers)".to_string(),
+            },
+            opts.scalar,
+            a.out.display()
+        );
+    }
+    match run::run(&opts) {
+        Ok(s) => {
+            print!("{}", s.report.table());
+            if let Some(j) = &opts.json {
+                eprintln!("ppds: report written to {}", j.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(RunError::Failed(s)) => {
+            print!("{}", s.report.table());
+            eprintln!("ppds: error: {}", RunError::Failed(s));
+            ExitCode::FAILURE
+        }
+        Err(e) => {
+            eprintln!("ppds: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn trace_command(a: &TraceArgs) -> ExitCode {
+    // TODO(trace): wire `ppds trace vcd|perfetto|summary|list` to the functions of
+    // `ppds_host::trace` (`vcd::write_vcd`, `perfetto::write_perfetto`,
+    // `summary::write_summary`, `list::write_list`) once that module has landed.
+    eprintln!(
+        "ppds: error: `ppds trace {}` is not wired to the trace exporters yet (see ppds_host::trace)",
+        a.args.join(" ")
+    );
+    ExitCode::from(2)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match &cli.command {
+        Command::Run(a) => run_command(a),
+        Command::Trace(a) => trace_command(a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
+        Cli::try_parse_from(std::iter::once("ppds").chain(args.iter().copied()))
+    }
+
+    fn run_args(args: &[&str]) -> RunArgs {
+        match parse(args).unwrap().command {
+            Command::Run(a) => a,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_command_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn run_with_no_arguments_is_the_thesis_run() {
+        let o = run_args(&["run"]).options();
+        assert_eq!(o.scene, None);
+        assert_eq!((o.workers, o.frames, o.size, o.seed), (None, None, None, 0));
+        assert_eq!(o.out, Some(PathBuf::from("out")));
+        assert_eq!(o.scalar, ScalarKind::C40);
+        assert!(o.progress && !o.rgb);
+    }
+
+    #[test]
+    fn every_option_parses() {
+        let a = run_args(&[
+            "run",
+            "s.nff",
+            "--nodes",
+            "8",
+            "--frames",
+            "3",
+            "--size",
+            "64x48",
+            "--seed",
+            "7",
+            "--out",
+            "o",
+            "--scalar",
+            "f64",
+            "--quantum",
+            "50",
+            "--trace",
+            "t.ppdstrace",
+            "--json",
+            "r.json",
+            "--rgb",
+            "--speed",
+            "5",
+            "-q",
+        ]);
+        let o = a.options();
+        assert_eq!(o.scene, Some(PathBuf::from("s.nff")));
+        assert_eq!(
+            (o.workers, o.frames, o.size, o.seed),
+            (Some(8), Some(3), Some((64, 48)), 7)
+        );
+        assert_eq!(o.scalar, ScalarKind::F64);
+        assert_eq!(o.quantum, Some(50));
+        assert_eq!(o.trace, Some(PathBuf::from("t.ppdstrace")));
+        assert_eq!(o.json, Some(PathBuf::from("r.json")));
+        assert!(o.rgb && !o.progress);
+        assert_eq!(o.speed, 5.0);
+        let t = run_args(&["run", "--topology", "grid.toml"]).options();
+        assert_eq!(t.topology, Some(PathBuf::from("grid.toml")));
+    }
+
+    #[test]
+    fn bad_arguments_are_clear_errors() {
+        let msg = |args: &[&str]| parse(args).unwrap_err().to_string();
+        assert!(msg(&["run", "--size", "640"]).contains("write WIDTHxHEIGHT"));
+        assert!(msg(&["run", "--size", "0x480"]).contains("the width must be 1 to 65536"));
+        assert!(msg(&["run", "--size", "64x-1"]).contains("is not a size"));
+        assert!(msg(&["run", "--size", "64x99999999999"]).contains("the height must be"));
+        assert!(msg(&["run", "--nodes", "0"]).contains("--nodes"));
+        assert!(msg(&["run", "--nodes", "500"]).contains("--nodes"));
+        assert!(msg(&["run", "--nodes", "two"]).contains("invalid value"));
+        assert!(msg(&["run", "--frames", "0"]).contains("--frames"));
+        assert!(msg(&["run", "--scalar", "f16"]).contains("possible values: c40, f32, f64"));
+        assert!(msg(&["run", "--quantum", "-5"]).contains("'-5'"));
+        assert!(msg(&["run", "--quantum", "1.5"]).contains("--quantum"));
+        assert!(msg(&["run", "--speed", "nan"]).contains("is not a speed"));
+        assert!(
+            msg(&["run", "--nodes", "2", "--topology", "t.toml"]).contains("cannot be used with")
+        );
+        assert!(msg(&["run", "a.nff", "b.nff"]).contains("unexpected argument"));
+        assert!(msg(&["run", "--bogus"]).contains("unexpected argument"));
+        assert!(msg(&["fly"]).contains("unrecognized subcommand"));
+    }
+
+    #[test]
+    fn sizes_parse() {
+        assert_eq!(parse_size("640x480"), Ok((640, 480)));
+        assert_eq!(parse_size("1X1"), Ok((1, 1)));
+        assert_eq!(parse_size("65536x2"), Ok((65536, 2)));
+        assert!(parse_size("x").is_err());
+        assert!(parse_size("+3x4").is_err());
+        assert!(parse_size("3x4x5").is_err());
+        assert!(parse_size("65537x1").is_err());
+    }
+
+    #[test]
+    fn the_trace_slot_takes_any_arguments() {
+        match parse(&["trace", "vcd", "run.ppdstrace", "-o", "x.vcd"])
+            .unwrap()
+            .command
+        {
+            Command::Trace(t) => assert_eq!(t.args, ["vcd", "run.ppdstrace", "-o", "x.vcd"]),
+            other => panic!("{other:?}"),
+        }
+    }
+}

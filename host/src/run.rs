@@ -1,0 +1,957 @@
+//! The `ppds run` job as a library function: a scene in, frames and a report out
+//! (`docs/host.md`).
+//!
+//! [`run`] loads the scene (an NFF file, or the built-in thesis-20 scene), picks the
+//! topology, checks that every worker's share of the scene fits its memory *before*
+//! rendering, builds the emulated network — the root program on the topology's root,
+//! workers on the other nodes, the route tables from the topology, the printer-port card
+//! with the PC program on the root's card port — runs it, writes the frames as PNGs and
+//! returns the [`Report`].
+//!
+//! What runs on the nodes is a [`Firmware`]: [`Thesis`] is the project's root and worker
+//! programs; tests plug in small fakes.
+
+use crate::image::{Image, PixelFormat};
+use crate::nff;
+use crate::pc::card::{Card, PRINTER_PORT_BYTES_PER_SECOND};
+use crate::pc::encode::{self, flags, EncodeError, EncodeOptions, StartParams};
+use crate::pc::program::{Frame, FrameWriter, PcConfig, PcProgram, PcResults, Written};
+use crate::report::{self, HostFigures, NodeEnd, Report, ReportInputs, ReportSink, RunInfo};
+use crate::scene::{Scene, Shape};
+use c40::memmap::{MemoryMap, LOCAL_SRAM_BASE};
+use c40::{Machine, Metered, Scalar, F40};
+use c40_sim::commport::LinkTiming;
+use c40_sim::meter::SimMeter;
+use c40_sim::topology::{self, RootAt, Topology, TopologyError};
+use c40_sim::trace::file::FileSink;
+use c40_sim::trace::{TraceEvent, TraceHeader, TraceSink};
+use c40_sim::{Cycle, Network, Program, SimConfig};
+use ppds_protocol::{NetConfig, MAX_NODES, NO_ROUTE};
+use ppds_root::Tiles;
+use std::cell::RefCell;
+use std::fmt;
+use std::marker::PhantomData;
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+use std::str::FromStr;
+use std::time::Instant;
+
+/// The built-in scene: the thesis's test of §6.1 (`scenes/thesis-20.nff`).
+pub const THESIS_20: &str = include_str!("../../scenes/thesis-20.nff");
+
+/// The name the built-in scene goes by in reports.
+pub const THESIS_20_NAME: &str = "built-in thesis-20";
+
+/// Frames of a run of the built-in scene unless told otherwise (the thesis's animation).
+pub const THESIS_FRAMES: u32 = 10;
+
+/// The most pixels an image may have (the PC holds the frame; 8192 × 8192).
+pub const MAX_PIXELS: u64 = 1 << 26;
+
+/// The scalar format the firmware computes in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ScalarKind {
+    /// The C40's own 40-bit arithmetic, single-precision memory (the default).
+    #[default]
+    C40,
+    /// IEEE single precision, timed as the C40.
+    F32,
+    /// IEEE double precision, timed as the C40 (two words per stored scalar).
+    F64,
+}
+
+impl ScalarKind {
+    /// The name on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            ScalarKind::C40 => "c40",
+            ScalarKind::F32 => "f32",
+            ScalarKind::F64 => "f64",
+        }
+    }
+}
+
+impl fmt::Display for ScalarKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ScalarKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "c40" => Ok(ScalarKind::C40),
+            "f32" => Ok(ScalarKind::F32),
+            "f64" => Ok(ScalarKind::F64),
+            _ => Err(format!("unknown scalar format {s:?} (use c40, f32 or f64)")),
+        }
+    }
+}
+
+/// What to run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunOptions {
+    /// The NFF scene; `None` renders the built-in thesis-20 scene.
+    pub scene: Option<PathBuf>,
+    /// Worker nodes (the root comes on top); `None` with no topology: the PPDS (3).
+    pub workers: Option<u32>,
+    /// A topology file (exclusive with `workers`).
+    pub topology: Option<PathBuf>,
+    /// Frames; `None`: 10 for the built-in scene, 1 for a scene file.
+    pub frames: Option<u32>,
+    /// Image size; `None`: the scene's resolution.
+    pub size: Option<(u32, u32)>,
+    /// The seed (default 0).
+    pub seed: u32,
+    /// Where to write the PNG frames; `None` writes none.
+    pub out: Option<PathBuf>,
+    /// The firmware's scalar format.
+    pub scalar: ScalarKind,
+    /// The scheduler's quantum in cycles; `None`: the default.
+    pub quantum: Option<Cycle>,
+    /// Record the run's trace to this file.
+    pub trace: Option<PathBuf>,
+    /// Write the report as JSON to this file.
+    pub json: Option<PathBuf>,
+    /// Print progress on stderr.
+    pub progress: bool,
+    /// Keep the frames in memory (in [`RunSummary::frames`]).
+    pub keep_frames: bool,
+    /// RGB pixels (else grey, as the thesis sent).
+    pub rgb: bool,
+    /// Speed of the random motion, scene units per frame.
+    pub speed: f64,
+    /// The printer port's rate, bytes per second.
+    pub printer_rate: u64,
+    /// Rows per block of the first frame.
+    pub block_rows: u32,
+    /// Pixels per block afterwards.
+    pub max_pixels: u32,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        let st = StartParams::default();
+        RunOptions {
+            scene: None,
+            workers: None,
+            topology: None,
+            frames: None,
+            size: None,
+            seed: 0,
+            out: None,
+            scalar: ScalarKind::C40,
+            quantum: None,
+            trace: None,
+            json: None,
+            progress: false,
+            keep_frames: false,
+            rgb: false,
+            speed: st.speed,
+            printer_rate: PRINTER_PORT_BYTES_PER_SECOND,
+            block_rows: st.block_rows,
+            max_pixels: st.max_pixels,
+        }
+    }
+}
+
+/// What a run produced.
+#[derive(Debug)]
+pub struct RunSummary {
+    /// The report.
+    pub report: Report,
+    /// The frames, when [`RunOptions::keep_frames`].
+    pub frames: Vec<Frame>,
+    /// The PNG files written.
+    pub written: Written,
+    /// Warnings from reading the scene.
+    pub scene_warnings: Vec<String>,
+}
+
+/// A worker's share of the scene that does not fit its memory.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MemoryShortfall {
+    /// The worker.
+    pub node: usize,
+    /// Objects assigned to it.
+    pub objects: u64,
+    /// Words it needs.
+    pub needed: u64,
+    /// Words it has for the scene (of 65 536).
+    pub available: u64,
+    /// Where the words go.
+    pub detail: String,
+}
+
+impl fmt::Display for MemoryShortfall {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "the scene does not fit: node {} needs {} words for its {} objects but has {} available (of {} words of local memory): {}",
+            self.node,
+            self.needed,
+            self.objects,
+            self.available,
+            c40::memmap::LOCAL_SRAM_WORDS,
+            self.detail
+        )
+    }
+}
+
+/// Why a run could not be done, or did not finish.
+#[derive(Debug)]
+pub enum RunError {
+    /// The scene file is bad.
+    Scene(nff::NffError),
+    /// The scene is beyond what the firmware takes.
+    SceneLimit(String),
+    /// The topology file is bad or the generator refused.
+    Topology(TopologyError),
+    /// The options do not make sense.
+    Options(String),
+    /// The scene could not be encoded.
+    Encode(EncodeError),
+    /// A worker's share of the scene does not fit.
+    Memory(MemoryShortfall),
+    /// Output files could not be created.
+    Io(String),
+    /// The network could not be built.
+    Setup(String),
+    /// The run started but did not finish cleanly; what it produced is kept (frames
+    /// finished before the failure are written).
+    Failed(Box<RunSummary>),
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RunError::Scene(e) => write!(f, "{e}"),
+            RunError::SceneLimit(e)
+            | RunError::Options(e)
+            | RunError::Io(e)
+            | RunError::Setup(e) => f.write_str(e),
+            RunError::Topology(e) => write!(f, "{e}"),
+            RunError::Encode(e) => write!(f, "{e}"),
+            RunError::Memory(e) => write!(f, "{e}"),
+            RunError::Failed(s) => {
+                let o = &s.report.outcome;
+                write!(
+                    f,
+                    "the run failed after {} of {} frames",
+                    o.frames_completed, s.report.run.frames
+                )?;
+                if let Some(e) = &o.error {
+                    write!(f, ": {e}")?;
+                }
+                if let Some(e) = o.pc_errors.first() {
+                    write!(f, "; PC: {e}")?;
+                    if o.pc_errors.len() > 1 {
+                        write!(f, " (and {} more)", o.pc_errors.len() - 1)?;
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+impl std::error::Error for RunError {}
+
+// ---------------------------------------------------------------------------------------
+// Firmware
+// ---------------------------------------------------------------------------------------
+
+/// What runs on the nodes.
+pub trait Firmware {
+    /// The format the PC encodes scalars in: the firmware's scalar without its meter.
+    type Wire: Scalar;
+
+    /// Adds node `cfg.me` to `net` (nodes are added in id order): the root program when
+    /// `cfg.me == cfg.root`, else a worker.
+    fn add_node(&self, net: &mut Network, cfg: NetConfig, tiles: Tiles);
+
+    /// The words of local SRAM the program keeps for itself below the scene, for the
+    /// memory table: `(root, worker)`.
+    fn reserved_words(&self) -> (u32, u32) {
+        (0, 0)
+    }
+
+    /// Checks, before rendering, that every worker's share of the scene fits its memory.
+    ///
+    /// # Errors
+    /// The first worker (in id order) whose share does not fit.
+    fn preflight(&self, _scene: &Scene, _topology: &Topology) -> Result<(), RunError> {
+        Ok(())
+    }
+}
+
+/// The project's root and worker firmware (`ppds-root`, `ppds-node`), computing in `T`
+/// and charged as the C40: `Thesis<F40>` is the C40 itself.
+pub struct Thesis<T>(PhantomData<fn() -> T>);
+
+impl<T> Thesis<T> {
+    /// The firmware.
+    pub fn new() -> Self {
+        Thesis(PhantomData)
+    }
+}
+
+impl<T> Default for Thesis<T> {
+    fn default() -> Self {
+        Thesis::new()
+    }
+}
+
+struct RootProgram<S>(ppds_root::RootConfig, PhantomData<fn() -> S>);
+impl<S: Scalar> Program for RootProgram<S> {
+    fn run<M: Machine>(self, m: &mut M) {
+        ppds_root::Root::<S>::new(self.0).run(m)
+    }
+}
+
+struct WorkerProgram<S>(ppds_node::WorkerConfig, PhantomData<fn() -> S>);
+impl<S: Scalar> Program for WorkerProgram<S> {
+    fn run<M: Machine>(self, m: &mut M) {
+        ppds_node::Worker::<S>::new(self.0).run(m)
+    }
+}
+
+impl<T: Scalar> Firmware for Thesis<T> {
+    type Wire = T;
+
+    fn add_node(&self, net: &mut Network, cfg: NetConfig, tiles: Tiles) {
+        let map = MemoryMap::PPDS;
+        if cfg.me == cfg.root {
+            net.add_node(
+                map,
+                RootProgram::<Metered<T, SimMeter>>(
+                    ppds_root::RootConfig { net: cfg, tiles },
+                    PhantomData,
+                ),
+            );
+        } else {
+            net.add_node(
+                map,
+                WorkerProgram::<Metered<T, SimMeter>>(
+                    ppds_node::WorkerConfig { net: cfg },
+                    PhantomData,
+                ),
+            );
+        }
+    }
+
+    fn reserved_words(&self) -> (u32, u32) {
+        (
+            ppds_root::END - LOCAL_SRAM_BASE,
+            ppds_node::layout::MEMORY_BASE - LOCAL_SRAM_BASE,
+        )
+    }
+
+    fn preflight(&self, scene: &Scene, topology: &Topology) -> Result<(), RunError> {
+        check_root_limits::<T>(scene)?;
+        for need in worker_memory::<T>(scene, topology) {
+            if !need.fits {
+                return Err(RunError::Memory(need.shortfall()));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The scene against the root's buffers: lights, surfaces, and the largest object
+/// message (`ppds_root::MAX_LIGHTS`, `MAX_SURFACES`, `MAX_OBJECT_WORDS`).
+///
+/// # Errors
+/// The first limit the scene passes, naming the object.
+pub fn check_root_limits<W: Scalar>(scene: &Scene) -> Result<(), RunError> {
+    let w = W::WORDS as u64;
+    if scene.lights.len() as u64 > ppds_root::MAX_LIGHTS as u64 {
+        return Err(RunError::SceneLimit(format!(
+            "the scene has {} lights; the root takes at most {}",
+            scene.lights.len(),
+            ppds_root::MAX_LIGHTS
+        )));
+    }
+    if scene.surfaces.len() as u64 > ppds_root::MAX_SURFACES as u64 {
+        return Err(RunError::SceneLimit(format!(
+            "the scene has {} surfaces; the root takes at most {}",
+            scene.surfaces.len(),
+            ppds_root::MAX_SURFACES
+        )));
+    }
+    // The root keeps an object message (kind word + payload) in a ring slot whose last
+    // word holds the length.
+    let max_payload = ppds_root::MAX_OBJECT_WORDS as u64 - 2;
+    for o in &scene.objects {
+        if let Shape::Polygon { vertices } = &o.shape {
+            let words = 3 + 3 * w * vertices.len() as u64;
+            if words > max_payload {
+                return Err(RunError::SceneLimit(format!(
+                    "object {} (a polygon of {} vertices) is too large for the root's object buffer: at most {} vertices with {} scalars",
+                    o.id,
+                    vertices.len(),
+                    (max_payload - 3) / (3 * w),
+                    W::NAME
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A worker's memory budget for a scene.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct WorkerNeed {
+    /// The worker.
+    pub node: usize,
+    /// Objects the root will send it.
+    pub objects: u64,
+    /// Words of the scene record (view, lights, surfaces, shadow cache).
+    pub scene_words: u64,
+    /// Words of the stand-ins for every node's space.
+    pub stand_in_words: u64,
+    /// Words of the object list (the firmware gives it a sixteenth of what is left, at
+    /// least 64).
+    pub list_words: u64,
+    /// Words the objects and their hierarchy take at the build's peak.
+    pub peak_words: u64,
+    /// Words the permanent objects and hierarchy keep after the build.
+    pub permanent_words: u64,
+    /// Words the worker has for all of this (`ppds_node::layout::available_words`).
+    pub available: u64,
+    /// Whether it fits.
+    pub fits: bool,
+}
+
+impl WorkerNeed {
+    /// Words needed: the scene record, the stand-ins, the object list and the build's
+    /// peak.
+    pub fn needed(&self) -> u64 {
+        self.scene_words + self.stand_in_words + self.list_words.max(self.objects) + self.peak_words
+    }
+
+    fn shortfall(&self) -> MemoryShortfall {
+        MemoryShortfall {
+            node: self.node,
+            objects: self.objects,
+            needed: self.needed(),
+            available: self.available,
+            detail: format!(
+                "scene record {} + stand-ins {} + object list {} + objects and hierarchy at the build's peak {} words; use more workers (--nodes) so that each holds a smaller part of the scene",
+                self.scene_words,
+                self.stand_in_words,
+                self.list_words.max(self.objects),
+                self.peak_words
+            ),
+        }
+    }
+}
+
+/// `x` as the firmware holds it after loading it from a message.
+fn stored<W: Scalar>(x: f64) -> W {
+    W::from_words(W::from_f64(x).to_words())
+}
+
+/// The box the root computes for an object (its `object_box`): centre ± radius for
+/// spheres and for both discs of a cone, the vertices of polygons and patches.
+fn root_box<W: Scalar>(shape: &Shape) -> ppds_root::Bounds<W> {
+    let mut b = [[W::from_f64(f64::MAX), W::from_f64(-f64::MAX)]; 3];
+    let mut grow = |c: glam::DVec3, r: W| {
+        for (k, x) in [c.x, c.y, c.z].into_iter().enumerate() {
+            let x = stored::<W>(x);
+            b[k][0] = b[k][0].min(x - r);
+            b[k][1] = b[k][1].max(x + r);
+        }
+    };
+    match shape {
+        Shape::Sphere { center, radius } => grow(*center, stored::<W>(*radius).abs()),
+        Shape::Cone {
+            base,
+            base_radius,
+            apex,
+            apex_radius,
+        } => {
+            grow(*base, stored::<W>(*base_radius).abs());
+            grow(*apex, stored::<W>(*apex_radius).abs());
+        }
+        Shape::Polygon { vertices } => vertices.iter().for_each(|v| grow(*v, W::zero())),
+        Shape::Patch { vertices, .. } => vertices.iter().for_each(|v| grow(*v, W::zero())),
+    }
+    b
+}
+
+/// Each worker's memory budget for `scene` on `topology`, predicting the root's
+/// assignment of objects to workers exactly (`ppds_root::assign` in the firmware's own
+/// arithmetic) and the worker's layout (`ppds_node::layout`).
+pub fn worker_memory<W: Scalar>(scene: &Scene, topology: &Topology) -> Vec<WorkerNeed> {
+    use ppds_raytrace::footprint::{footprint, scene_words, ShapeSize};
+    let n = topology.node_count();
+    let root = topology.root();
+    let tiles = Tiles::for_network(n as u32, root as u32);
+    let sb = encode::scene_bounds(scene);
+    let bounds: ppds_root::Bounds<W> = [
+        [stored::<W>(sb.min.x), stored::<W>(sb.max.x)],
+        [stored::<W>(sb.min.y), stored::<W>(sb.max.y)],
+        [stored::<W>(sb.min.z), stored::<W>(sb.max.z)],
+    ];
+    let mut shapes: Vec<Vec<ShapeSize>> = vec![Vec::new(); n];
+    for o in &scene.objects {
+        let mask = ppds_root::assign::<W>(&bounds, &tiles, &root_box::<W>(&o.shape));
+        let size = match &o.shape {
+            Shape::Sphere { .. } => ShapeSize::Sphere,
+            Shape::Cone { .. } => ShapeSize::Cone,
+            Shape::Polygon { vertices } => ShapeSize::Polygon {
+                vertices: vertices.len() as u32,
+            },
+            Shape::Patch { .. } => ShapeSize::Patch,
+        };
+        for (node, s) in shapes.iter_mut().enumerate().take(n.min(128)) {
+            if node != root && mask & (1u128 << node) != 0 {
+                s.push(size);
+            }
+        }
+    }
+    let w = W::WORDS as u32;
+    let available = ppds_node::layout::available_words() as u64;
+    let sw = scene_words(
+        scene.lights.len() as u32,
+        scene.surfaces.len() as u32,
+        ppds_raytrace::MAX_LEVEL,
+        w,
+    );
+    let stand_ins = n as u64 * ppds_raytrace::layout::obj::header(w) as u64;
+    (0..n)
+        .filter(|&node| node != root)
+        .map(|node| {
+            let f = footprint(shapes[node].iter().copied(), w);
+            let rest = available.saturating_sub(sw + stand_ins);
+            let list = (rest / 16).max(64);
+            let perm = rest.saturating_sub(list);
+            let fits = sw + stand_ins <= available && f.objects <= list && f.peak() <= perm;
+            WorkerNeed {
+                node,
+                objects: f.objects,
+                scene_words: sw,
+                stand_in_words: stand_ins,
+                list_words: list,
+                peak_words: f.peak(),
+                permanent_words: f.permanent(),
+                available,
+                fits,
+            }
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------
+// Topologies
+// ---------------------------------------------------------------------------------------
+
+/// The topology for `workers` workers: the PPDS wiring with its first `workers + 1`
+/// nodes for 1 to 3, else the most cube-like 3-D grid of `workers + 1` nodes (a 2-D grid
+/// or a line when the count does not factor into three sides), root in a corner.
+///
+/// # Errors
+/// No workers, or more nodes than the firmware supports.
+pub fn topology_for_workers(workers: u32) -> Result<Topology, RunError> {
+    if workers == 0 {
+        return Err(RunError::Options(
+            "--nodes must be at least 1: the root traces nothing, so a run needs a worker".into(),
+        ));
+    }
+    let n = workers as usize + 1;
+    if n > MAX_NODES {
+        return Err(RunError::Options(format!(
+            "--nodes {workers}: the firmware supports at most {} workers ({MAX_NODES} nodes with the root)",
+            MAX_NODES - 1
+        )));
+    }
+    if workers <= 3 {
+        let full = topology::ppds();
+        if workers == 3 {
+            return Ok(full);
+        }
+        let mut spec = full.into_spec();
+        spec.name = format!("ppds-{workers}w");
+        spec.nodes = n;
+        spec.links.retain(|l| l.a.node < n && l.b.node < n);
+        return Topology::new(spec).map_err(RunError::Topology);
+    }
+    // The sides x ≥ y ≥ z with x·y·z = n and the smallest x + y + z.
+    let mut best = (n, 1, 1);
+    for z in 1..=n {
+        if z * z * z > n {
+            break;
+        }
+        if n % z != 0 {
+            continue;
+        }
+        for y in z..=n / z {
+            if y * y > n / z {
+                break;
+            }
+            if (n / z) % y == 0 {
+                let x = n / z / y;
+                if x + y + z < best.0 + best.1 + best.2 {
+                    best = (x, y, z);
+                }
+            }
+        }
+    }
+    let (x, y, z) = best;
+    let t = if z > 1 {
+        topology::grid3d(x, y, z, RootAt::Corner)
+    } else {
+        topology::grid2d(x, y, RootAt::Corner)
+    };
+    t.map_err(RunError::Topology)
+}
+
+/// Each node's view of the network: its id, the root, the route table and (on the root)
+/// the card's port.
+///
+/// # Errors
+/// More nodes than the firmware's route table holds.
+pub fn net_configs(t: &Topology) -> Result<Vec<NetConfig>, RunError> {
+    let n = t.node_count();
+    if n > MAX_NODES {
+        return Err(RunError::Options(format!(
+            "topology {} has {n} nodes; the firmware supports at most {MAX_NODES}",
+            t.name()
+        )));
+    }
+    let routes = t.routes();
+    let card = t.printer_port();
+    Ok((0..n)
+        .map(|me| {
+            let mut table = [NO_ROUTE; MAX_NODES];
+            for (d, e) in table.iter_mut().enumerate().take(n) {
+                if let Some(p) = routes.next_port(me, d) {
+                    *e = p.number();
+                }
+            }
+            NetConfig {
+                me: me as u32,
+                root: t.root() as u32,
+                nodes: n as u32,
+                routes: table,
+                pc_port: if me == t.root() {
+                    card.port.number()
+                } else {
+                    NO_ROUTE
+                },
+            }
+        })
+        .collect())
+}
+
+// ---------------------------------------------------------------------------------------
+// The run
+// ---------------------------------------------------------------------------------------
+
+/// The report sink and, when asked, the trace file, as one sink.
+struct Sinks {
+    report: Rc<RefCell<ReportSink>>,
+    file: Option<Rc<RefCell<FileSink>>>,
+}
+
+impl TraceSink for Sinks {
+    fn begin(&mut self, h: &TraceHeader) {
+        self.report.borrow_mut().begin(h);
+        if let Some(f) = &self.file {
+            f.borrow_mut().begin(h);
+        }
+    }
+    fn event(&mut self, e: &TraceEvent) {
+        self.report.borrow_mut().event(e);
+        if let Some(f) = &self.file {
+            f.borrow_mut().event(e);
+        }
+    }
+    fn finish(&mut self) {
+        self.report.borrow_mut().finish();
+        if let Some(f) = &self.file {
+            f.borrow_mut().finish();
+        }
+    }
+}
+
+/// Loads the scene: `(scene, name, warnings)`.
+///
+/// # Errors
+/// The NFF reader's error (`file:line`).
+pub fn load_scene(path: Option<&Path>) -> Result<(Scene, String, Vec<String>), RunError> {
+    let (parsed, name) = match path {
+        Some(p) => (
+            nff::read_file(p).map_err(RunError::Scene)?,
+            p.display().to_string(),
+        ),
+        None => (
+            nff::parse_str(THESIS_20, "thesis-20.nff").map_err(RunError::Scene)?,
+            THESIS_20_NAME.to_string(),
+        ),
+    };
+    let warnings = parsed.warnings.iter().map(|w| w.to_string()).collect();
+    Ok((parsed.scene, name, warnings))
+}
+
+/// Runs `opts` with the project's firmware in the scalar format it names.
+///
+/// # Errors
+/// See [`RunError`]; a run that started and failed gives [`RunError::Failed`] with what
+/// it produced.
+pub fn run(opts: &RunOptions) -> Result<RunSummary, RunError> {
+    match opts.scalar {
+        ScalarKind::C40 => run_with(opts, &Thesis::<F40>::new()),
+        ScalarKind::F32 => run_with(opts, &Thesis::<f32>::new()),
+        ScalarKind::F64 => run_with(opts, &Thesis::<f64>::new()),
+    }
+}
+
+/// Runs `opts` with `firmware` on the nodes.
+///
+/// # Errors
+/// See [`RunError`].
+pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, RunError> {
+    let (mut scene, scene_name, scene_warnings) = load_scene(opts.scene.as_deref())?;
+    if opts.progress {
+        for w in &scene_warnings {
+            eprintln!("{w}");
+        }
+    }
+    let (width, height) = opts.size.unwrap_or(scene.camera.resolution);
+    if width == 0 || height == 0 || width as u64 * height as u64 > MAX_PIXELS {
+        return Err(RunError::Options(format!(
+            "image size {width}x{height}: each side must be at least 1 and the image at most {MAX_PIXELS} pixels"
+        )));
+    }
+    scene.camera.resolution = (width, height);
+    let frames = opts.frames.unwrap_or(if opts.scene.is_none() {
+        THESIS_FRAMES
+    } else {
+        1
+    });
+    if frames == 0 {
+        return Err(RunError::Options("--frames must be at least 1".into()));
+    }
+    if !opts.speed.is_finite() {
+        return Err(RunError::Options(format!(
+            "motion speed {} is not a number",
+            opts.speed
+        )));
+    }
+    let topology = match (&opts.topology, opts.workers) {
+        (Some(_), Some(_)) => {
+            return Err(RunError::Options(
+                "give --nodes or --topology, not both".into(),
+            ))
+        }
+        (Some(path), None) => Topology::from_file(path).map_err(RunError::Topology)?,
+        (None, w) => topology_for_workers(w.unwrap_or(3))?,
+    };
+    if topology.node_count() < 2 {
+        return Err(RunError::Options(format!(
+            "topology {} has no worker: the root traces nothing, so a run needs at least 2 nodes",
+            topology.name()
+        )));
+    }
+    let configs = net_configs(&topology)?;
+    let root = topology.root();
+    let card_at = topology.printer_port();
+    let format = if opts.rgb {
+        PixelFormat::Rgb
+    } else {
+        PixelFormat::Grey
+    };
+    let start = StartParams {
+        frames,
+        flags: if opts.rgb { flags::RGB } else { 0 } | flags::RANDOM_MOTION,
+        block_rows: opts.block_rows,
+        max_pixels: opts.max_pixels,
+        epsilon: StartParams::default().epsilon,
+        seed: opts.seed,
+        speed: opts.speed,
+    };
+    let stream = encode::encode_scene::<F::Wire>(
+        &scene,
+        &EncodeOptions {
+            root: root as u32,
+            size: Some((width, height)),
+            start,
+        },
+    )
+    .map_err(RunError::Encode)?;
+    firmware.preflight(&scene, &topology)?;
+
+    // Outputs.
+    let writer = match &opts.out {
+        Some(dir) => Some(FrameWriter::spawn(dir).map_err(RunError::Io)?),
+        None => None,
+    };
+    let file = match &opts.trace {
+        Some(p) => {
+            Some(Rc::new(RefCell::new(FileSink::create(p).map_err(|e| {
+                RunError::Io(format!("the trace file: {e}"))
+            })?)))
+        }
+        None => None,
+    };
+    let wall = Instant::now();
+    let pc = PcProgram::new(
+        PcConfig {
+            root: root as u32,
+            width,
+            height,
+            format,
+            frames,
+            progress: opts.progress,
+            keep_frames: opts.keep_frames,
+        },
+        stream,
+        writer.as_ref().and_then(FrameWriter::sender),
+    );
+    let card = Card::new(pc, opts.printer_rate).map_err(RunError::Options)?;
+
+    // The network.
+    let quantum = opts.quantum.unwrap_or(SimConfig::default().quantum);
+    let mut net = Network::new(
+        SimConfig::default()
+            .with_quantum(quantum)
+            .without_link_events(),
+    );
+    let tiles = Tiles::for_network(topology.node_count() as u32, root as u32);
+    for cfg in &configs {
+        firmware.add_node(&mut net, *cfg, tiles);
+    }
+    let timing = LinkTiming::default();
+    net.wire(&topology, timing)
+        .map_err(|e| RunError::Setup(e.to_string()))?;
+    net.attach_device(card_at.node, card_at.port.number(), Box::new(card))
+        .map_err(|e| RunError::Setup(e.to_string()))?;
+    let sink = Rc::new(RefCell::new(ReportSink::new()));
+    let info = RunInfo {
+        scene: scene_name,
+        topology: topology.name().to_string(),
+        nodes: topology.node_count(),
+        root,
+        card: (card_at.node, card_at.port.number()),
+        scalar: <F::Wire as Scalar>::NAME.to_string(),
+        quantum,
+        seed: opts.seed,
+        width,
+        height,
+        pixels: format.to_string(),
+        frames,
+        printer_port_bytes_per_second: opts.printer_rate,
+        cycles_per_second: c40_sim::time::CYCLES_PER_SECOND,
+        link_word_cycles: timing.word_cycles,
+    };
+    let header = TraceHeader {
+        seed: opts.seed as u64,
+        config: vec![
+            ("scene".into(), info.scene.clone()),
+            ("topology".into(), info.topology.clone()),
+            ("scalar".into(), info.scalar.clone()),
+            ("quantum".into(), quantum.to_string()),
+            ("size".into(), format!("{width}x{height}")),
+            ("pixels".into(), info.pixels.clone()),
+            ("frames".into(), frames.to_string()),
+            (
+                "printer-port-bytes-per-second".into(),
+                opts.printer_rate.to_string(),
+            ),
+        ],
+        ..TraceHeader::default()
+    };
+    net.set_trace(
+        Box::new(Sinks {
+            report: sink.clone(),
+            file: file.clone(),
+        }),
+        header,
+    );
+
+    // Run.
+    let mut outcome = net.run();
+    let mut pc_results = PcResults::default();
+    let mut card_stats = Default::default();
+    for d in outcome.devices.iter_mut() {
+        if let Some(c) = d.as_any().downcast_mut::<Card<PcProgram>>() {
+            pc_results = c.pc_mut().take_results();
+            card_stats = c.stats();
+        }
+    }
+    let written = writer.map(FrameWriter::finish).unwrap_or_default();
+    let mut trace_error = None;
+    if let Some(f) = &file {
+        if let Err(e) = f.borrow_mut().close() {
+            trace_error = Some(format!("the trace file: {e}"));
+        }
+    }
+    let wall_seconds = wall.elapsed().as_secs_f64();
+    let nodes: Vec<NodeEnd> = outcome
+        .nodes
+        .iter()
+        .map(|n| NodeEnd {
+            time: n.time,
+            finished: n.finished,
+            compute: n.stats().compute,
+            wait: n.stats().wait,
+            interrupt: n.stats().interrupt,
+        })
+        .collect();
+    if let Some(e) = &written.error {
+        pc_results.warnings.push(format!("writing frames: {e}"));
+    }
+    if let Some(e) = trace_error {
+        pc_results.warnings.push(e);
+    }
+    let frames_kept = std::mem::take(&mut pc_results.frames);
+    let error = outcome.result.as_ref().err().map(|e| e.to_string());
+    let (reserved_root, reserved_worker) = firmware.reserved_words();
+    let sink_ref = sink.borrow();
+    let mut rep = Report::build(ReportInputs {
+        info,
+        sink: &sink_ref,
+        nodes,
+        local_words: MemoryMap::PPDS.local_sram_words,
+        reserved: (reserved_root, reserved_worker),
+        pc: &pc_results,
+        card: card_stats,
+        error,
+        host: HostFigures {
+            wall_seconds,
+            frames_written: written
+                .paths
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect(),
+            ..HostFigures::default()
+        },
+    });
+    drop(sink_ref);
+    rep.host.peak_rss_kib = report::peak_rss_kib();
+    if let Some(path) = &opts.json {
+        std::fs::write(path, rep.to_json() + "\n").map_err(|e| {
+            RunError::Io(format!("{}: cannot write the report: {e}", path.display()))
+        })?;
+    }
+    let ok = rep.outcome.ok && pc_results.stop_sent;
+    let summary = RunSummary {
+        report: rep,
+        frames: frames_kept,
+        written,
+        scene_warnings,
+    };
+    if ok {
+        Ok(summary)
+    } else {
+        Err(RunError::Failed(Box::new(summary)))
+    }
+}
+
+/// The frames of a summary as images (a convenience for tests).
+pub fn images(s: &RunSummary) -> Vec<&Image> {
+    s.frames.iter().map(|f| &f.image).collect()
+}
