@@ -206,3 +206,75 @@ fn a_trace_with_no_events_exports_cleanly() {
     let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
     assert!(v["traceEvents"].is_array());
 }
+
+#[test]
+fn printer_bytes_draw_strobe_busy_and_data() {
+    let events = [
+        TraceEvent::PrinterByte {
+            to_board: true,
+            byte: 0x41,
+            start: 10,
+            end: 161,
+        },
+        TraceEvent::PrinterByte {
+            to_board: false,
+            byte: 0x0F,
+            start: 200,
+            end: 351,
+        },
+    ];
+    let mut bytes = Vec::new();
+    write_trace(&mut bytes, &header(), &events).unwrap();
+    let mut r = TraceReader::from_bytes(&bytes, "printer.trace").unwrap();
+    let o = vcd::VcdOptions {
+        ports: Some(vec![]),
+        ..Default::default()
+    };
+    let mut out = Vec::new();
+    let s = vcd::write_vcd(&mut r, &o, &mut out).unwrap();
+    assert_eq!((s.links.len(), s.printer_bytes), (0, 2));
+    let text = String::from_utf8(out).unwrap();
+    let mut p = ::vcd::Parser::new(text.as_bytes());
+    let h = p.parse_header().unwrap();
+    let id = |n: &str| h.find_var(&["printer", n]).unwrap().code;
+    let (strobe, busy, data) = (id("strobe"), id("busy"), id("data"));
+    let mut t = 0;
+    let mut seen = Vec::new();
+    for c in p {
+        match c.unwrap() {
+            ::vcd::Command::Timestamp(x) => t = x,
+            ::vcd::Command::ChangeScalar(i, v) if i == strobe => {
+                seen.push((t, "strobe", v.to_string()))
+            }
+            ::vcd::Command::ChangeScalar(i, v) if i == busy => {
+                seen.push((t, "busy", v.to_string()))
+            }
+            ::vcd::Command::ChangeVector(i, v) if i == data => {
+                seen.push((t, "data", v.iter().map(|b| b.to_string()).collect()))
+            }
+            _ => {}
+        }
+    }
+    // The dump at 0, then per byte: data, strobe and busy up at its start (40 ns a cycle),
+    // strobe down 1 µs later at most, busy down at its end.
+    let want: Vec<(u64, &str, String)> = vec![
+        (0, "strobe", "0".into()),
+        (0, "busy", "0".into()),
+        (0, "data", "xxxxxxxx".into()),
+        (400, "strobe", "1".into()),
+        (400, "busy", "1".into()),
+        (400, "data", "01000001".into()),
+        (1400, "strobe", "0".into()),
+        (6440, "busy", "0".into()),
+        (8000, "strobe", "1".into()),
+        (8000, "busy", "1".into()),
+        (8000, "data", "00001111".into()),
+        (9000, "strobe", "0".into()),
+        (14040, "busy", "0".into()),
+    ];
+    let mut got = seen.clone();
+    got.sort();
+    let mut want = want;
+    want.sort();
+    assert_eq!(got, want);
+}
