@@ -4,11 +4,16 @@
 //! ppds run [SCENE.nff] [--nodes N] [--frames K] [--size WxH] [--seed S] [--out DIR]
 //!          [--scalar c40|f32|f64] [--quantum Q] [--topology FILE] [--trace FILE]
 //!          [--json FILE] [--rgb] [--speed X] [--quiet]
-//! ppds trace …
+//! ppds trace vcd FILE [-o OUT.vcd] [--nodes LIST] [--ports LIST] [--from T] [--to T]
+//! ppds trace perfetto FILE [-o OUT.json] [--words] [--no-counters]
+//! ppds trace summary FILE
+//! ppds trace list FILE [--node LIST] [--port LIST] [--type T,…] [--from T] [--to T]
 //! ```
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use ppds_host::run::{self, RunError, RunOptions, ScalarKind};
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -102,13 +107,107 @@ struct RunArgs {
 
 #[derive(Debug, Args)]
 struct TraceArgs {
-    /// The trace command and its arguments.
-    #[arg(
-        trailing_var_arg = true,
-        allow_hyphen_values = true,
-        value_name = "ARGS"
-    )]
-    args: Vec<String>,
+    #[command(subcommand)]
+    command: TraceCommand,
+}
+
+/// A list such as `0,2-3` (nodes or ports).
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct List(Vec<usize>);
+
+fn parse_list(s: &str) -> Result<List, String> {
+    ppds_host::trace::parse_list(s).map(List)
+}
+
+fn ports(l: &Option<List>) -> Result<Option<Vec<u8>>, String> {
+    match l {
+        None => Ok(None),
+        Some(List(v)) => v
+            .iter()
+            .map(|&p| {
+                u8::try_from(p)
+                    .ok()
+                    .filter(|&p| p <= 5)
+                    .ok_or_else(|| format!("port {p}: ports are 0 to 5"))
+            })
+            .collect::<Result<Vec<u8>, String>>()
+            .map(Some),
+    }
+}
+
+/// Cycles (`40000`) or a time (`12.5us`).
+fn parse_time(s: &str) -> Result<u64, String> {
+    ppds_host::trace::parse_time(s)
+}
+
+#[derive(Debug, Subcommand)]
+enum TraceCommand {
+    /// A VCD waveform of the comm ports (CREQ, CACK, CSTRB, CRDY, data, token, FIFO
+    /// levels) and the printer port, for GTKWave or Surfer.
+    Vcd {
+        /// The trace file (from `ppds run --trace`).
+        file: PathBuf,
+        /// The VCD to write [default: standard output].
+        #[arg(short, long, value_name = "OUT.vcd")]
+        output: Option<PathBuf>,
+        /// Only these nodes' ports, for example 0,2-3.
+        #[arg(long, alias = "node", value_name = "LIST", value_parser = parse_list)]
+        nodes: Option<List>,
+        /// Only these port numbers, for example 0,3.
+        #[arg(long, alias = "port", value_name = "LIST", value_parser = parse_list)]
+        ports: Option<List>,
+        /// Start of the window: cycles, or a time such as 12.5us.
+        #[arg(long, value_name = "T", value_parser = parse_time)]
+        from: Option<u64>,
+        /// End of the window [default: the end of the trace].
+        #[arg(long, value_name = "T", value_parser = parse_time)]
+        to: Option<u64>,
+        /// Leave out the printer port.
+        #[arg(long)]
+        no_printer: bool,
+        /// Re-run every link from reset (a slower check of the default resumption).
+        #[arg(long)]
+        from_reset: bool,
+    },
+    /// Chrome trace-event JSON for Perfetto (ui.perfetto.dev): a timeline per node.
+    Perfetto {
+        /// The trace file.
+        file: PathBuf,
+        /// The JSON to write [default: standard output].
+        #[arg(short, long, value_name = "OUT.json")]
+        output: Option<PathBuf>,
+        /// A slice per word inside each message (large for long runs).
+        #[arg(long)]
+        words: bool,
+        /// Leave out the FIFO-level counters.
+        #[arg(long)]
+        no_counters: bool,
+    },
+    /// Tables per link direction, per message type and per node.
+    Summary {
+        /// The trace file.
+        file: PathBuf,
+    },
+    /// One line per decoded message.
+    List {
+        /// The trace file.
+        file: PathBuf,
+        /// Only messages sent or received by these nodes.
+        #[arg(long, alias = "nodes", value_name = "LIST", value_parser = parse_list)]
+        node: Option<List>,
+        /// Only messages sent or received on these port numbers.
+        #[arg(long, alias = "ports", value_name = "LIST", value_parser = parse_list)]
+        port: Option<List>,
+        /// Only these message types: names (pack, image) or codes (0x206), comma-separated.
+        #[arg(long = "type", value_name = "T,…", value_delimiter = ',')]
+        types: Option<Vec<String>>,
+        /// Only messages that end at or after this time.
+        #[arg(long, value_name = "T", value_parser = parse_time)]
+        from: Option<u64>,
+        /// Only messages that start at or before this time.
+        #[arg(long, value_name = "T", value_parser = parse_time)]
+        to: Option<u64>,
+    },
 }
 
 /// `WxH` with both sides 1 to 65 536.
@@ -198,15 +297,114 @@ fn run_command(a: &RunArgs) -> ExitCode {
     }
 }
 
+/// Where an export goes: a file, or standard output.
+fn output(path: &Option<PathBuf>) -> Result<Box<dyn Write>, String> {
+    Ok(match path {
+        Some(p) => Box::new(BufWriter::new(
+            File::create(p).map_err(|e| format!("{}: cannot create: {e}", p.display()))?,
+        )),
+        None => Box::new(BufWriter::new(std::io::stdout().lock())),
+    })
+}
+
+fn trace(cmd: &TraceCommand) -> Result<(), String> {
+    use ppds_host::trace::{list, perfetto, summary, vcd, TraceReader};
+    let file = match cmd {
+        TraceCommand::Vcd { file, .. }
+        | TraceCommand::Perfetto { file, .. }
+        | TraceCommand::Summary { file }
+        | TraceCommand::List { file, .. } => file,
+    };
+    let mut reader = TraceReader::open(file).map_err(|e| e.to_string())?;
+    let err = |e: ppds_host::trace::ExportError| e.to_string();
+    match cmd {
+        TraceCommand::Vcd {
+            output: o,
+            nodes,
+            ports: p,
+            from,
+            to,
+            no_printer,
+            from_reset,
+            ..
+        } => {
+            let opts = vcd::VcdOptions {
+                nodes: nodes.clone().map(|l| l.0),
+                ports: ports(p)?,
+                from: from.unwrap_or(0),
+                to: *to,
+                printer: !no_printer,
+                from_reset: *from_reset,
+            };
+            let mut out = output(o)?;
+            let stats = vcd::write_vcd(&mut reader, &opts, &mut out).map_err(err)?;
+            out.flush().map_err(|e| format!("writing the VCD: {e}"))?;
+            if o.is_some() {
+                eprintln!(
+                    "ppds: VCD of cycles {}–{}: {} links, {} printer-port bytes",
+                    stats.from,
+                    stats.to,
+                    stats.links.len(),
+                    stats.printer_bytes
+                );
+            }
+        }
+        TraceCommand::Perfetto {
+            output: o,
+            words,
+            no_counters,
+            ..
+        } => {
+            let opts = perfetto::PerfettoOptions {
+                words: *words,
+                counters: !no_counters,
+            };
+            let mut out = output(o)?;
+            let stats = perfetto::write_perfetto(&mut reader, &opts, &mut out).map_err(err)?;
+            out.flush().map_err(|e| format!("writing the JSON: {e}"))?;
+            if o.is_some() {
+                eprintln!(
+                    "ppds: {} trace events ({} slices, {} flows)",
+                    stats.events, stats.slices, stats.flows
+                );
+            }
+        }
+        TraceCommand::Summary { .. } => {
+            let mut out = output(&None)?;
+            summary::write_summary(&mut reader, &mut out).map_err(err)?;
+            out.flush().map_err(|e| e.to_string())?;
+        }
+        TraceCommand::List {
+            node,
+            port,
+            types,
+            from,
+            to,
+            ..
+        } => {
+            let opts = list::ListOptions {
+                nodes: node.clone().map(|l| l.0),
+                ports: ports(port)?,
+                types: types.clone(),
+                from: from.unwrap_or(0),
+                to: *to,
+            };
+            let mut out = output(&None)?;
+            list::write_list(&mut reader, &opts, &mut out).map_err(err)?;
+            out.flush().map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}
+
 fn trace_command(a: &TraceArgs) -> ExitCode {
-    // TODO(trace): wire `ppds trace vcd|perfetto|summary|list` to the functions of
-    // `ppds_host::trace` (`vcd::write_vcd`, `perfetto::write_perfetto`,
-    // `summary::write_summary`, `list::write_list`) once that module has landed.
-    eprintln!(
-        "ppds: error: `ppds trace {}` is not wired to the trace exporters yet (see ppds_host::trace)",
-        a.args.join(" ")
-    );
-    ExitCode::from(2)
+    match trace(&a.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ppds: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -327,13 +525,59 @@ mod tests {
     }
 
     #[test]
-    fn the_trace_slot_takes_any_arguments() {
-        match parse(&["trace", "vcd", "run.ppdstrace", "-o", "x.vcd"])
+    fn trace_commands_parse() {
+        match parse(&[
+            "trace",
+            "vcd",
+            "run.trace",
+            "-o",
+            "x.vcd",
+            "--nodes",
+            "0,2-3",
+            "--from",
+            "12.5us",
+        ])
+        .unwrap()
+        .command
+        {
+            Command::Trace(TraceArgs {
+                command:
+                    TraceCommand::Vcd {
+                        file,
+                        output,
+                        nodes,
+                        from,
+                        to,
+                        ..
+                    },
+            }) => {
+                assert_eq!(file, PathBuf::from("run.trace"));
+                assert_eq!(output, Some(PathBuf::from("x.vcd")));
+                assert_eq!(nodes, Some(List(vec![0, 2, 3])));
+                assert_eq!((from, to), (Some(312), None));
+            }
+            other => panic!("{other:?}"),
+        }
+        match parse(&["trace", "list", "t", "--type", "pack,IMAGE", "--port", "3"])
             .unwrap()
             .command
         {
-            Command::Trace(t) => assert_eq!(t.args, ["vcd", "run.ppdstrace", "-o", "x.vcd"]),
+            Command::Trace(TraceArgs {
+                command: TraceCommand::List { types, port, .. },
+            }) => {
+                assert_eq!(types, Some(vec!["pack".to_string(), "IMAGE".to_string()]));
+                assert_eq!(ports(&port), Ok(Some(vec![3])));
+            }
             other => panic!("{other:?}"),
         }
+        assert!(ports(&Some(List(vec![6])))
+            .unwrap_err()
+            .contains("ports are 0 to 5"));
+        let e = parse(&["trace", "vcd", "t", "--from", "3 parsecs"])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown unit"), "{e}");
+        assert!(parse(&["trace", "summary"]).is_err());
+        assert!(parse(&["trace", "dance", "t"]).is_err());
     }
 }

@@ -104,9 +104,9 @@ pub struct NodePeriod {
     pub wait: Cycle,
     /// Cycles in interrupt handlers.
     pub interrupt: Cycle,
-    /// Pixels traced.
+    /// Pixels traced (counted by the root's frames, see [`ReportSink`]).
     pub pixels: u64,
-    /// Blocks traced.
+    /// Blocks traced (by the root's frames).
     pub blocks: u64,
     /// Remote memories requested.
     pub reqmem: u64,
@@ -196,6 +196,13 @@ pub struct Period {
     pub first_message: Option<Cycle>,
     /// Cycle the frame's last message (FRAMEDONE) was complete at the PC.
     pub last_message: Option<Cycle>,
+    /// Cycle the root started the frame (`note::FRAME_START`) and handed out its first
+    /// blocks. The board runs ahead of the PC when the printer port is the bottleneck,
+    /// so this can be before `start`.
+    pub root_start: Option<Cycle>,
+    /// Cycle the root sent the frame's FRAMEDONE (`note::FRAME_DONE`): every pixel of the
+    /// frame had reached it.
+    pub root_done: Option<Cycle>,
     /// Pixels the PC received.
     pub pixels_received: Option<u64>,
     /// Where the time went.
@@ -392,11 +399,17 @@ impl Report {
             .map(|i| inp.nodes.get(i).map_or(run_end, |n| n.time))
             .collect();
         let rate = inp.info.printer_port_bytes_per_second.max(1);
-        let period = |frame: Option<u32>, start: Cycle, end: Cycle, acc: &PeriodAcc| -> Period {
+        let period = |frame: Option<u32>,
+                      start: Cycle,
+                      end: Cycle,
+                      acc: &PeriodAcc,
+                      work: &PeriodAcc|
+         -> Period {
             let end = end.max(start);
             let nodes: Vec<NodePeriod> = (0..n_nodes)
                 .map(|i| {
                     let a = acc.nodes.get(i).cloned().unwrap_or_default();
+                    let wk = work.nodes.get(i).cloned().unwrap_or_default();
                     let alive = node_end[i].min(end).saturating_sub(start);
                     NodePeriod {
                         node: i,
@@ -404,11 +417,11 @@ impl Report {
                         compute: alive.saturating_sub(a.wait + a.interrupt),
                         wait: a.wait,
                         interrupt: a.interrupt,
-                        pixels: a.pixels,
-                        blocks: a.blocks,
-                        reqmem: a.reqmem,
-                        memory_in_words: a.memory_in_words,
-                        retraced: a.retraced,
+                        pixels: wk.pixels,
+                        blocks: wk.blocks,
+                        reqmem: wk.reqmem,
+                        memory_in_words: wk.memory_in_words,
+                        retraced: wk.retraced,
                     }
                 })
                 .collect();
@@ -460,6 +473,8 @@ impl Report {
                 seconds: seconds(end - start),
                 first_message: None,
                 last_message: None,
+                root_start: None,
+                root_done: None,
                 pixels_received: None,
                 split: Split {
                     worker_compute: mean(|n| n.compute),
@@ -489,11 +504,16 @@ impl Report {
             }
         };
         let periods = sink.periods();
+        let work = sink.work();
+        let empty = PeriodAcc::default();
         let mut frames = Vec::new();
         let mut start = 0;
         for (k, &end) in ends.iter().enumerate() {
-            let mut f = period(Some(k as u32 + 1), start, end, &periods[k]);
+            let w = work.get(k).unwrap_or(&empty);
+            let mut f = period(Some(k as u32 + 1), start, end, &periods[k], w);
             f.root_frame = sink.root_frames().get(k).copied();
+            f.root_start = sink.root_starts().get(k).copied();
+            f.root_done = sink.root_dones().get(k).copied();
             if let Some(t) = inp.pc.timings.get(k) {
                 f.first_message = Some(t.first_message);
                 f.last_message = Some(t.last_message);
@@ -502,13 +522,21 @@ impl Report {
             frames.push(f);
             start = end;
         }
-        let empty = PeriodAcc::default();
-        let tail = period(None, start, run_end, periods.last().unwrap_or(&empty));
+        let mut tail_work = PeriodAcc::default();
+        for w in work.iter().skip(ends.len()) {
+            tail_work.add(w);
+        }
+        let last = periods.last().unwrap_or(&empty);
+        let tail = period(None, start, run_end, last, &tail_work);
         let mut all = PeriodAcc::default();
         for p in periods {
             all.add(p);
         }
-        let mut totals = period(None, 0, run_end, &all);
+        let mut all_work = PeriodAcc::default();
+        for w in work {
+            all_work.add(w);
+        }
+        let mut totals = period(None, 0, run_end, &all, &all_work);
         totals.pixels_received = Some(inp.pc.timings.iter().map(|t| t.pixels_received).sum());
         totals.first_message = inp.pc.timings.first().map(|t| t.first_message);
         totals.last_message = inp.pc.timings.last().map(|t| t.last_message);

@@ -9,6 +9,14 @@
 //! includes loading the scene) to its own end; what follows the last FRAMEDONE (STOP
 //! and shutdown, or a frame cut short by an error) is the *tail*.
 //!
+//! With the printer port as the bottleneck the board runs ahead of the PC: the root
+//! starts frame `k + 1` as soon as it has every pixel of frame `k`, while the PC is
+//! still receiving frame `k`. So the work annotations — pixels and blocks traced,
+//! remote memories requested and received, pixels retraced — are counted by the
+//! *root's* frames instead (from its `note::FRAME_START` annotations: frame `k`'s work
+//! is what the workers did from the root's start of frame `k` to its start of frame
+//! `k + 1`), and sum to each frame's pixels.
+//!
 //! Events reach the sink in the order the emulator learns of them, not in time order:
 //! link words come when the link is processed, which may be after later node events.
 //! Each event is put in the frame its cycle belongs to, given the boundaries known when
@@ -212,6 +220,11 @@ pub struct ReportSink {
     printer_root_frame: Option<u32>,
     memory_used: Vec<Option<u32>>,
     finished: Vec<Option<Cycle>>,
+    /// The root's frame starts and ends (`note::FRAME_START`, `note::FRAME_DONE`).
+    root_starts: Vec<Cycle>,
+    root_dones: Vec<Cycle>,
+    /// The work annotations per root frame (only the nodes' work counters are used).
+    work: Vec<PeriodAcc>,
     /// Per node, its waits since its last interrupt ended (see `interrupt`).
     recent_waits: Vec<std::collections::VecDeque<(Cycle, Cycle)>>,
     events: u64,
@@ -226,6 +239,7 @@ impl ReportSink {
     pub fn new() -> ReportSink {
         ReportSink {
             periods: vec![PeriodAcc::default()],
+            work: vec![PeriodAcc::default()],
             ..ReportSink::default()
         }
     }
@@ -248,6 +262,22 @@ impl ReportSink {
     /// The periods: one per finished frame, then the tail.
     pub fn periods(&self) -> &[PeriodAcc] {
         &self.periods
+    }
+
+    /// The work annotations by the root's frames: one per frame the root started
+    /// (at least one).
+    pub fn work(&self) -> &[PeriodAcc] {
+        &self.work
+    }
+
+    /// Cycles of the root's `note::FRAME_START` annotations.
+    pub fn root_starts(&self) -> &[Cycle] {
+        &self.root_starts
+    }
+
+    /// Cycles of the root's `note::FRAME_DONE` annotations.
+    pub fn root_dones(&self) -> &[Cycle] {
+        &self.root_dones
     }
 
     /// Each node's `note::MEMORY_USED` (the largest reported).
@@ -458,7 +488,29 @@ impl TraceSink for ReportSink {
                     }
                     return;
                 }
-                let Some(n) = self.at(cycle).node(node) else {
+                match tag {
+                    note::FRAME_START => {
+                        if self.root_starts.len() < MAX_INDEX {
+                            self.root_starts.push(cycle);
+                        }
+                        return;
+                    }
+                    note::FRAME_DONE => {
+                        if self.root_dones.len() < MAX_INDEX {
+                            self.root_dones.push(cycle);
+                        }
+                        return;
+                    }
+                    _ => {}
+                }
+                let k = self
+                    .root_starts
+                    .partition_point(|&s| s <= cycle)
+                    .saturating_sub(1);
+                let Some(w) = slot(&mut self.work, k) else {
+                    return;
+                };
+                let Some(n) = w.node(node) else {
                     return;
                 };
                 match tag {
@@ -588,19 +640,26 @@ mod tests {
         });
         assert_eq!(s.periods()[1].nodes[0].interrupt, 15);
         assert_eq!(s.periods()[1].nodes[0].wait, 15);
-        s.event(&TraceEvent::Annotation {
-            node: 1,
-            cycle: t + 1,
-            tag: note::BLOCK_TRACED,
-            value: 64,
-        });
-        s.event(&TraceEvent::Annotation {
-            node: 1,
-            cycle: 3,
-            tag: note::MEMORY_USED,
-            value: 1000,
-        });
-        assert_eq!(s.periods()[1].nodes[1].pixels, 64);
+        // Work counts by the root's frames.
+        let note = |s: &mut ReportSink, node, cycle, tag, value| {
+            s.event(&TraceEvent::Annotation {
+                node,
+                cycle,
+                tag,
+                value,
+            })
+        };
+        note(&mut s, 1, 2, note::BLOCK_TRACED, 8);
+        note(&mut s, 0, 5, note::FRAME_START, 0);
+        note(&mut s, 1, 9, note::BLOCK_TRACED, 16);
+        note(&mut s, 0, t - 50, note::FRAME_START, 1);
+        note(&mut s, 1, t - 10, note::BLOCK_TRACED, 64);
+        note(&mut s, 1, t - 5, note::REQMEM, 2);
+        note(&mut s, 1, 3, note::MEMORY_USED, 1000);
+        assert_eq!(s.work()[0].nodes[1].pixels, 24);
+        let w = &s.work()[1].nodes[1];
+        assert_eq!((w.pixels, w.blocks, w.reqmem), (64, 1, 1));
+        assert_eq!(s.root_starts(), &[5, t - 50]);
         assert_eq!(s.memory_used()[1], Some(1000));
         assert_eq!(s.periods()[0].printer.bytes_to_pc, 24);
         assert_eq!(s.periods()[0].messages_by_type()["IMAGE"].words, 5);
