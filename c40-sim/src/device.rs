@@ -51,11 +51,38 @@ impl Next {
 }
 
 /// A device's end of its link at one cycle.
+///
+/// The same device runs on the timed emulator and on the functional backend; the port
+/// hides which. On the functional backend there is no clock: `now` is the device's own
+/// time, which moves to whatever its last [`Next`] asked for.
 pub struct DevicePort<'a> {
-    world: &'a mut World,
-    link: usize,
-    end: End,
+    inner: PortInner<'a>,
     now: Cycle,
+}
+
+enum PortInner<'a> {
+    Timed {
+        world: &'a mut World,
+        link: usize,
+        end: End,
+    },
+    Untimed {
+        link: &'a mut crate::functional::links::UntimedLink,
+        end: End,
+    },
+}
+
+impl<'a> DevicePort<'a> {
+    pub(crate) fn untimed(
+        link: &'a mut crate::functional::links::UntimedLink,
+        end: End,
+        now: Cycle,
+    ) -> DevicePort<'a> {
+        DevicePort {
+            inner: PortInner::Untimed { link, end },
+            now,
+        }
+    }
 }
 
 impl DevicePort<'_> {
@@ -65,7 +92,10 @@ impl DevicePort<'_> {
     }
 
     fn view(&self) -> PortView {
-        self.world.links[self.link].link.view(self.end, self.now)
+        match &self.inner {
+            PortInner::Timed { world, link, end } => world.links[*link].link.view(*end, self.now),
+            PortInner::Untimed { link, end } => link.view(*end),
+        }
     }
 
     /// Words waiting in the device's input FIFO.
@@ -80,17 +110,21 @@ impl DevicePort<'_> {
 
     /// Takes the next input word, if there is one.
     pub fn read(&mut self) -> Option<u32> {
-        let link = &mut self.world.links[self.link].link;
-        if link.view(self.end, self.now).input == 0 {
+        let now = self.now;
+        let (world, l, end) = match &mut self.inner {
+            PortInner::Untimed { link, end } => return link.read(*end),
+            PortInner::Timed { world, link, end } => (world, *link, *end),
+        };
+        let link = &mut world.links[l].link;
+        if link.view(end, now).input == 0 {
             return None;
         }
-        let v = link.next_input(self.end, self.now);
-        link.submit(self.end, self.now, Action::Read);
-        let (l, end, cycle) = (self.link, self.end, self.now);
-        self.world.trace(TraceEvent::LinkAction {
+        let v = link.next_input(end, now);
+        link.submit(end, now, Action::Read);
+        world.trace(TraceEvent::LinkAction {
             link: l,
             end,
-            cycle,
+            cycle: now,
             action: Action::Read,
         });
         v
@@ -98,24 +132,31 @@ impl DevicePort<'_> {
 
     /// Pushes a word into the output FIFO if there is room.
     pub fn write(&mut self, w: u32) -> bool {
-        let link = &mut self.world.links[self.link].link;
-        if link.view(self.end, self.now).output >= FIFO_WORDS {
+        let now = self.now;
+        let (world, l, end) = match &mut self.inner {
+            PortInner::Untimed { link, end } => return link.write(*end, w),
+            PortInner::Timed { world, link, end } => (world, *link, *end),
+        };
+        let link = &mut world.links[l].link;
+        if link.view(end, now).output >= FIFO_WORDS {
             return false;
         }
-        link.submit(self.end, self.now, Action::Write(w));
-        let (l, end, cycle) = (self.link, self.end, self.now);
-        self.world.trace(TraceEvent::LinkAction {
+        link.submit(end, now, Action::Write(w));
+        world.trace(TraceEvent::LinkAction {
             link: l,
             end,
-            cycle,
+            cycle: now,
             action: Action::Write(w),
         });
         true
     }
 
-    /// Records a trace event (e.g. a printer-port byte).
+    /// Records a trace event (e.g. a printer-port byte). The functional backend keeps
+    /// no trace.
     pub fn trace(&mut self, e: TraceEvent) {
-        self.world.trace(e);
+        if let PortInner::Timed { world, .. } = &mut self.inner {
+            world.trace(e);
+        }
     }
 }
 
@@ -208,9 +249,11 @@ impl World {
         self.settle_link(link, None);
         let next = {
             let mut port = DevicePort {
-                world: self,
-                link,
-                end,
+                inner: PortInner::Timed {
+                    world: self,
+                    link,
+                    end,
+                },
                 now,
             };
             dev.run(&mut port)

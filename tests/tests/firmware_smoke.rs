@@ -197,6 +197,49 @@ fn render(topo: &Topology, w: u32, h: u32) -> Vec<u32> {
     std::mem::take(&mut pc.frame)
 }
 
+/// The same network on the functional backend (no time): the ground truth of what the
+/// firmware computes.
+fn render_functional(topo: &Topology, w: u32, h: u32) -> Vec<u32> {
+    let mut net = c40_sim::functional::FunctionalNetwork::new();
+    for node in 0..topo.node_count() {
+        let cfg = net_config(topo, node);
+        let map = c40::memmap::MemoryMap::PPDS;
+        if node == topo.root() {
+            let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
+            net.add_node(map, RootProg(RootConfig { net: cfg, tiles }));
+        } else {
+            net.add_node(map, WorkerProg(WorkerConfig { net: cfg }));
+        }
+    }
+    net.wire(topo).unwrap();
+    let pc = topo.printer_port();
+    let dev = FastPc {
+        out: scene_words(w, h).into(),
+        inbox: vec![],
+        frame: vec![0xDEAD; (w * h) as usize],
+        width: w,
+        frames_done: 0,
+    };
+    net.attach_device(pc.node, pc.port.number(), Box::new(dev))
+        .unwrap();
+    let mut out = net.run();
+    if let Err(e) = &out.result {
+        panic!("{e}");
+    }
+    let pc = out.devices[0].as_any().downcast_mut::<FastPc>().unwrap();
+    assert_eq!(pc.frames_done, 1);
+    std::mem::take(&mut pc.frame)
+}
+
+#[test]
+fn the_functional_backend_renders_the_same_frame_as_the_timed_emulator() {
+    let (w, h) = (24, 16);
+    let timed = render(&ppds_with(3), w, h);
+    let untimed = render_functional(&ppds_with(3), w, h);
+    assert!(untimed.iter().all(|&p| p <= 255), "every pixel written");
+    assert_eq!(timed, untimed);
+}
+
 /// The PPDS with only the first `workers + 1` nodes.
 fn ppds_with(workers: usize) -> Topology {
     let full = topology::ppds();
