@@ -27,9 +27,11 @@
 
 pub mod mailbox;
 pub mod message;
+pub mod motion;
 pub mod net;
 pub mod pool;
 pub mod port;
+pub mod tiles;
 
 pub use message::{Header, MsgType, HEADER_WORDS, PC};
 pub use net::{NetConfig, MAX_NODES, NO_ROUTE};

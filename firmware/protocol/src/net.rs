@@ -68,4 +68,31 @@ pub mod note {
     pub const MEMORY_USED: u32 = 6;
     /// A pixel was traced again after a remote memory arrived (value: 1).
     pub const RETRACE: u32 = 7;
+
+    // ---- animation and motion picture coherence (issue 6, docs/coherence.md) ----
+    /// Root: pixels the frame re-traces (value: pixels), once its job lists are merged.
+    pub const FRAME_PIXELS: u32 = 8;
+    /// Root: the frame's rectangles did not fit the job lists (or the PIXLIST inbox), so
+    /// the frame is re-rendered in full (value: frame).
+    pub const FULL_FALLBACK: u32 = 9;
+    /// Worker: it starts the update for a new frame (value: frame number).
+    pub const NEXT_SCENE: u32 = 10;
+    /// Worker: it sent an object to a neighbour (XFER; value: object id).
+    pub const XFER_SENT: u32 = 11;
+    /// Worker: an object left its space and was dropped (value: object id).
+    pub const OBJ_DROPPED: u32 = 12;
+    /// Worker: a moved object left its space but no neighbour took it, so it stays (the
+    /// nearest-neighbour assumption failed; value: object id).
+    pub const KEPT_OUTSIDE: u32 = 13;
+    /// Worker: rectangles it sent in PIXLIST this frame (value: count).
+    pub const RECTS_SENT: u32 = 14;
+    /// Worker: live net entries after `update_netlist` (value: entries).
+    pub const NET_ENTRIES: u32 = 15;
+    /// Worker: a net entry was lost because its table is full (value: object id).
+    pub const NET_OVERFLOW: u32 = 16;
+    /// Worker: net entries sent to other workers this frame (LUXES and SHADOWS; value:
+    /// count), annotated when the next frame's update starts.
+    pub const NETS_SENT: u32 = 17;
+    /// Worker: its update for the frame is done and GO is sent (value: frame number).
+    pub const SCENE_READY: u32 = 18;
 }

@@ -60,7 +60,8 @@ pub use error::Error;
 pub use footprint::{footprint, scene_words, Footprint, ShapeSize};
 pub use layout::{Kind, Surface, View};
 pub use objects::{
-    store_cone, store_object, store_patch, store_polygon, store_remote, store_sphere, Shape,
+    move_sphere, record_words, store_cone, store_object, store_patch, store_polygon, store_remote,
+    store_sphere, Shape,
 };
 pub use pq::PQ_CAPACITY;
 pub use prim::MAX_POLYGON_VERTICES;

@@ -167,6 +167,70 @@ pub fn store_sphere<S: Scalar, M: Machine>(
     Ok(addr)
 }
 
+/// Moves the sphere whose record is at `addr` to `center`, its radius unchanged: the
+/// centre and the slab extents are rewritten in place exactly as [`store_sphere`]
+/// computes them, so the record is the one `store_sphere` would make at `center`
+/// (for the animation: objects move between frames, thesis §4.5).
+pub fn move_sphere<S: Scalar, M: Machine>(
+    m: &mut M,
+    addr: Addr,
+    center: Vec3<S>,
+) -> Result<(), Error> {
+    let kind = m.read(at(addr, obj::KIND));
+    if kind != Kind::Sphere as u32 {
+        return Err(Error::BadRecord {
+            addr,
+            word: kind,
+            what: "only spheres move",
+        });
+    }
+    m.charge(Overhead::RtMakeObject);
+    let mut data = SphereData::<S>::load(m, addr);
+    let radius = data.radius;
+    let mut e = [[S::zero(); 2]; 3];
+    for (axis, ext) in e.iter_mut().enumerate() {
+        let c = center.axis(axis);
+        *ext = [c - radius, c + radius];
+    }
+    widen(&mut e);
+    let w = layout::w::<S>();
+    for (axis, ext) in e.iter().enumerate() {
+        m.store(at(addr, obj::extent(w, axis as u32, 0)), ext[0]);
+        m.store(at(addr, obj::extent(w, axis as u32, 1)), ext[1]);
+    }
+    data.center = center;
+    data.store(m, addr);
+    Ok(())
+}
+
+/// Words of the object record at `addr` (a primitive: sphere, cone, polygon or patch),
+/// from its kind (and a polygon's vertex count).
+pub fn record_words<S: Scalar, M: Machine>(m: &mut M, addr: Addr) -> Result<u32, Error> {
+    let w = layout::w::<S>();
+    let kind = m.read(at(addr, obj::KIND));
+    match Kind::from_word(kind) {
+        Some(Kind::Sphere) => Ok(layout::sphere::words(w)),
+        Some(Kind::Cone) => Ok(layout::cone::words(w)),
+        Some(Kind::Patch) => Ok(layout::patch::words(w)),
+        Some(Kind::Polygon) => {
+            let n = m.read(at(addr, layout::polygon::count(w)));
+            if !(3..=crate::prim::MAX_POLYGON_VERTICES).contains(&n) {
+                return Err(Error::BadRecord {
+                    addr,
+                    word: n,
+                    what: "polygon vertex count",
+                });
+            }
+            Ok(layout::polygon::words(w, n) as u32)
+        }
+        _ => Err(Error::BadRecord {
+            addr,
+            word: kind,
+            what: "not a primitive kind",
+        }),
+    }
+}
+
 /// Stores a cone or cylinder (MTV `MakeCone`): base, unit axis, length, base radius and
 /// slope `(r_apex − r_base)/length`, the form `docs/ray-tracer.md` intersects.
 #[allow(clippy::too_many_arguments)]

@@ -153,6 +153,18 @@ pub trait Observer<S> {
     /// secondary ray's weight, `ks·w` or `kt·w`): the ray spawned at `object` hit
     /// `source`.
     fn reached(&mut self, _object: u32, _source: u32, _path: Path, _weight: S) {}
+    /// [`Observer::shadowed`] with the address of the blocker's record, which tells in
+    /// which memory (a node's own, or a cached copy of another node's) it was found.
+    /// The tracer calls this one; by default it calls [`Observer::shadowed`].
+    fn shadowed_at(&mut self, object: u32, light: u32, blocker: u32, _blocker_addr: Addr) {
+        self.shadowed(object, light, blocker)
+    }
+    /// [`Observer::reached`] with the address of the source's record (see
+    /// [`Observer::shadowed_at`]). The tracer calls this one; by default it calls
+    /// [`Observer::reached`].
+    fn reached_at(&mut self, object: u32, source: u32, _source_addr: Addr, path: Path, weight: S) {
+        self.reached(object, source, path, weight)
+    }
 }
 
 /// An observer that ignores everything.
@@ -193,6 +205,9 @@ pub struct Hit<S> {
     /// Its kind word.
     pub kind: u32,
 }
+
+/// An object hit: its id and the address of its record.
+type HitId = (u32, Addr);
 
 /// A ray tracer over one scene and a list of hierarchies, with its per-ray scratch.
 pub struct Tracer<'h, S: Scalar> {
@@ -463,7 +478,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
     /// The shadow test for light `light` at recursion `level`, with MTV's shadow cache
     /// (`shade.c`): the object that blocked this light at this level last time is tested
     /// first; otherwise the full search, whose blocker (or none) is cached. Returns the
-    /// blocker's object id.
+    /// blocker's object id and record address.
     fn shadow<M: Machine>(
         &mut self,
         m: &mut M,
@@ -471,7 +486,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         level: u32,
         ray: &Ray<S>,
         dist: S,
-    ) -> Result<Option<u32>, Error> {
+    ) -> Result<Option<(u32, Addr)>, Error> {
         self.stats.shadow_rays += 1;
         m.charge(Overhead::RtShadowRay);
         let cache = self.opts.shadow_cache && level < self.scene.max_level;
@@ -490,7 +505,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
                     if test(m, t < dist) {
                         self.stats.shadow_cache_hits += 1;
                         m.charge(Overhead::Bookkeeping);
-                        return Ok(Some(prim::object_id(m, cached)));
+                        return Ok(Some((prim::object_id(m, cached), cached)));
                     }
                 }
             }
@@ -500,7 +515,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         if cache {
             m.write(slot, found.map_or(0, |h| h.addr));
         }
-        Ok(found.map(|h| h.id))
+        Ok(found.map(|h| (h.id, h.addr)))
     }
 
     /// `trace(ray, level, weight)` of `docs/ray-tracer.md` (MTV `Trace` and `Shade`):
@@ -513,6 +528,19 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         level: u32,
         weight: S,
     ) -> Result<(Vec3<S>, Option<u32>), Error> {
+        let (c, hit) = self.trace_hit(m, obs, ray, level, weight)?;
+        Ok((c, hit.map(|(id, _)| id)))
+    }
+
+    /// [`Tracer::trace_ray`], with the object hit as its id and record address.
+    fn trace_hit<M: Machine, O: Observer<S>>(
+        &mut self,
+        m: &mut M,
+        obs: &mut O,
+        ray: &Ray<S>,
+        level: u32,
+        weight: S,
+    ) -> Result<(Vec3<S>, Option<HitId>), Error> {
         if level >= self.scene.max_level {
             // MTV's Trace is called and returns black at once.
             m.charge(Overhead::Call);
@@ -561,8 +589,8 @@ impl<'h, S: Scalar> Tracer<'h, S> {
                 continue;
             }
             let shadow_ray = Ray { origin: p, dir: l };
-            if let Some(blocker) = self.shadow(m, li, level, &shadow_ray, dist)? {
-                obs.shadowed(hit.id, li, blocker);
+            if let Some((blocker, addr)) = self.shadow(m, li, level, &shadow_ray, dist)? {
+                obs.shadowed_at(hit.id, li, blocker, addr);
                 continue;
             }
             m.charge(Overhead::RtLit);
@@ -579,9 +607,9 @@ impl<'h, S: Scalar> Tracer<'h, S> {
             self.stats.reflected_rays += 1;
             m.charge(Overhead::RtSecondary);
             let refl = Ray { origin: p, dir: r };
-            let (c, source) = self.trace_ray(m, obs, &refl, level + 1, wr)?;
-            if let Some(source) = source {
-                obs.reached(hit.id, source, Path::Reflection, wr);
+            let (c, source) = self.trace_hit(m, obs, &refl, level + 1, wr)?;
+            if let Some((source, addr)) = source {
+                obs.reached_at(hit.id, source, addr, Path::Reflection, wr);
             }
             col = col + c * s.ks;
         }
@@ -597,14 +625,14 @@ impl<'h, S: Scalar> Tracer<'h, S> {
                 m.charge(Overhead::RtSecondary);
                 let dir = d * eta + n * (eta * c1 - c2sq.sqrt());
                 let refr = Ray { origin: p, dir };
-                let (c, source) = self.trace_ray(m, obs, &refr, level + 1, wt)?;
-                if let Some(source) = source {
-                    obs.reached(hit.id, source, Path::Refraction, wt);
+                let (c, source) = self.trace_hit(m, obs, &refr, level + 1, wt)?;
+                if let Some((source, addr)) = source {
+                    obs.reached_at(hit.id, source, addr, Path::Refraction, wt);
                 }
                 col = col + c * s.kt;
             }
         }
-        Ok((col, Some(hit.id)))
+        Ok((col, Some((hit.id, hit.addr))))
     }
 
     /// The colour of pixel `(x, y)` before clamping and conversion.
@@ -616,7 +644,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         y: u32,
     ) -> Result<Vec3<S>, Error> {
         let ray = self.primary_ray(x, y);
-        Ok(self.trace_ray(m, obs, &ray, 0, S::one())?.0)
+        Ok(self.trace_hit(m, obs, &ray, 0, S::one())?.0)
     }
 
     /// Traces the pixels of `block`, row by row, and writes one word per pixel from
