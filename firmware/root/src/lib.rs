@@ -12,7 +12,16 @@
 //!    lasts and then from other tiles (dynamic load balancing, Figure 21);
 //! 4. relays each traced block to the PC without storing the frame (§4.6, Figure 24),
 //!    through a small pool of block buffers drained to the printer port by DMA, and tells
-//!    the PC when a frame is complete.
+//!    the PC when a frame is complete;
+//! 5. animates (§4.5, §5.2; `docs/coherence.md`): before every frame after the first it
+//!    moves the spheres (its own seeded random motion, [`ppds_protocol::motion`], or the
+//!    PC's `MOTION`), sends each moved sphere to the workers holding it (`MOVEDATA`,
+//!    Appendix B `motion()`, `box_send()`) and `NFRAME` to every worker, keeps track of
+//!    who holds what from their `UPDATE`s, and waits for every worker's `GO`. With
+//!    motion picture coherence it then merges the workers' `PIXLIST` rectangles into
+//!    per-worker job lists with no pixel tagged twice ([`jobs`], `add_to_node_list()`)
+//!    and hands out blocks from them (`pixalloc2()`, `dpixalloc2()`, `pixhandler()`);
+//!    without, it renders every frame in full.
 //!
 //! Interrupt routines only receive and record; the main loop sends (see
 //! [`ppds_protocol::mailbox`] for why).
@@ -20,14 +29,17 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
-pub mod tiles;
+pub mod jobs;
+pub use ppds_protocol::tiles;
 
 use c40::cost::Overhead;
 use c40::memmap::{Addr, LOCAL_SRAM_BASE};
 use c40::regs::{Iie, Interrupt};
 use c40::{Machine, Scalar};
 use core::marker::PhantomData;
+use jobs::{Jobs, Rect};
 use ppds_protocol::mailbox::{self, Mailbox, MAILBOX_WORDS};
+use ppds_protocol::motion::{MotionState, RandomMotion, MAX_MOVERS};
 use ppds_protocol::net::note;
 use ppds_protocol::pool::Pool;
 use ppds_protocol::port::in_word;
@@ -86,9 +98,33 @@ const S_BG: u32 = 10;
 const S_BOUNDS: u32 = 13;
 const S_EPS: u32 = 19;
 const S_SPEED: u32 = 20;
+const S_THRESHOLD: u32 = 21;
 const FLAG_BOUNDS: u32 = 1;
 const FLAG_START: u32 = 2;
 const FLAG_STOP: u32 = 4;
+// ---- animation state (G + 0x80 …) ----
+/// Spheres in the mover table.
+const G_MOVERS: Addr = G + 0x80;
+/// Spheres the random motion moves (0: all of the table).
+const G_MOVING: Addr = G + 0x81;
+/// The random motion's state: `rand`'s state, then `random` (2 words).
+const G_RAND: Addr = G + 0x82;
+const G_RANDOM: Addr = G + 0x83;
+/// Rectangles in the PIXLIST inbox, and whether it overflowed.
+const G_RECTS: Addr = G + 0x85;
+const G_RECTS_OVER: Addr = G + 0x86;
+/// The MOTION ring.
+const G_MOTION_HEAD: Addr = G + 0x87;
+const G_MOTION_TAIL: Addr = G + 0x88;
+/// UPDATE messages received (all frames).
+const G_UPDATES: Addr = G + 0x89;
+/// START flag bits (bit 0, RGB pixels, and bit 1, the local-first search, are the
+/// workers' business).
+const START_COHERENCE: u32 = 4;
+const START_RANDOM_MOTION: u32 = 8;
+/// The default threshold of the illumination nets (START may give another): a
+/// reflected or refracted ray's weight above which its source is recorded.
+pub const DEFAULT_NET_THRESHOLD: f64 = 0.01;
 /// The mailbox.
 const MAILBOX: Addr = G + 0x100;
 /// Per-port forwarding scratch (4 words each).
@@ -116,8 +152,39 @@ const RELAY: Pool = Pool {
     count: 6,
     size: 1 + 4 + 4 + MAX_BLOCK,
 };
+/// The mover table: per sphere that can move, its id, a moved flag, the workers holding
+/// it (a 128-bit mask) and its centre (3 scalars, room for 2-word scalars) — the thesis's
+/// `frame[]` buffer and `search_oid` lists.
+const MOVERS: Addr = RELAY.base + RELAY.count * RELAY.size;
+const MOVER_WORDS: u32 = 12;
+const MV_ID: u32 = 0;
+const MV_MOVED: u32 = 1;
+const MV_HOLDERS: u32 = 2;
+const MV_CENTER: u32 = 6;
+/// The PIXLIST inbox: sender, `x0 | x1 << 16`, `y0 | y1 << 16`.
+const RECTS_IN: Addr = MOVERS + MAX_MOVERS * MOVER_WORDS;
+/// Rectangles the PIXLIST inbox holds per frame.
+pub const MAX_RECTS_IN: u32 = 1024;
+/// Entries of the job lists.
+pub const MAX_JOBS: u32 = 2048;
+/// Rectangles of each of the merge's two work arrays.
+pub const MERGE_WORK: u32 = 1024;
+const JOBS: Jobs = Jobs {
+    base: RECTS_IN + MAX_RECTS_IN * 3,
+    cap: MAX_JOBS,
+    work: RECTS_IN + MAX_RECTS_IN * 3 + Jobs::words(MAX_JOBS),
+    work_cap: MERGE_WORK,
+    cursors: RECTS_IN + MAX_RECTS_IN * 3 + Jobs::words(MAX_JOBS) + 4 * MERGE_WORK,
+    owners: MAX_NODES as u32,
+};
+/// Objects one MOTION message may move.
+pub const MAX_MOTION: u32 = 64;
+/// MOTION ring slots: length word, then the message (frame, n, n × (id, x, y, z)).
+const MOTION_SLOT_WORDS: u32 = 1 + 2 + MAX_MOTION * 7;
+const MOTION_SLOTS: u32 = 2;
+const MOTION_RING: Addr = JOBS.cursors + MAX_NODES as u32;
 /// The first word past the root's data.
-pub const END: Addr = RELAY.base + RELAY.count * RELAY.size;
+pub const END: Addr = MOTION_RING + MOTION_SLOTS * MOTION_SLOT_WORDS;
 
 const _: () = assert!(
     END <= LOCAL_SRAM_BASE + 0x1_0000,
@@ -151,9 +218,13 @@ impl<S: Scalar> Root<S> {
         let net = self.cfg.net;
         let tiles = self.cfg.tiles;
         save_net(m, &net);
-        for a in G..G + 32 {
+        for a in (G..G + 32).chain(G + 0x80..G + 0x90) {
             m.write(a, 0);
         }
+        m.store(
+            G_SCALARS + S_THRESHOLD * S::WORDS as u32,
+            S::from_f64(DEFAULT_NET_THRESHOLD),
+        );
         let mb = Mailbox::new(m, MAILBOX);
         SMALL.init(m);
         RELAY.init(m);
@@ -229,46 +300,107 @@ impl<S: Scalar> Root<S> {
             m.idle();
         }
         // LOBJ carries the run's parameters, known now that START has come: flags,
-        // frames, ε.
-        let mut lobj = [0u32; 4];
+        // frames, ε, the scene's bounds (the workers' spaces are the tiles of them) and
+        // the illumination nets' threshold.
+        let mut lobj = [0u32; 2 + 8 * 2];
         lobj[0] = m.read(G_FLAGS2);
         lobj[1] = m.read(G_FRAMES);
         for j in 0..w {
             lobj[2 + j as usize] = m.read(G_SCALARS + S_EPS * w + j);
         }
+        for j in 0..6 * w {
+            lobj[(2 + w + j) as usize] = m.read(G_SCALARS + S_BOUNDS * w + j);
+        }
+        for j in 0..w {
+            lobj[(2 + 7 * w + j) as usize] = m.read(G_SCALARS + S_THRESHOLD * w + j);
+        }
         for worker in net.workers() {
-            SMALL.send(m, &net, &mb, worker, MsgType::LastObject, 2 + w, |_, i| {
-                lobj[i as usize]
-            });
+            SMALL.send(
+                m,
+                &net,
+                &mb,
+                worker,
+                MsgType::LastObject,
+                2 + 8 * w,
+                |_, i| lobj[i as usize],
+            );
         }
         // Every worker builds its hierarchy, swaps bounds with the others, says GO.
         wait_for(m, |m| m.read(G_GO) >= workers);
 
         // 3. Frames.
         let frames = m.read(G_FRAMES).max(1);
+        let flags = m.read(G_FLAGS2);
+        let coherence = flags & START_COHERENCE != 0;
+        let random = flags & START_RANDOM_MOTION != 0;
         let (width, height) = (m.read(G_WIDTH), m.read(G_HEIGHT));
         let block_rows = m.read(G_BLOCK_ROWS).max(1);
-        let total = width as u64 * height as u64;
+        let max_pixels = m.read(G_MAX_PIXS).clamp(1, MAX_BLOCK);
+        let image = width as u64 * height as u64;
+        if frames > 1 && random {
+            let speed: S = m.load(G_SCALARS + S_SPEED * w);
+            let seed = m.read(G_SEED);
+            save_motion(m, RandomMotion::<S>::new(seed, speed).state());
+        }
         for frame in 0..frames {
             m.annotate(note::FRAME_START, frame);
+            let mut total = image;
+            let mut jobs = false;
+            if frame > 0 {
+                // Motion, MOVEDATA to the holders, NFRAME to everyone; the workers
+                // update, transfer, rebuild, send their PIXLISTs and say GO.
+                m.write(G_RECTS, 0);
+                m.write(G_RECTS_OVER, 0);
+                if random {
+                    random_motion::<S, M>(m);
+                } else {
+                    scripted_motion::<S, M>(m, &net, frame);
+                }
+                send_moves::<S, M>(m, &net, &mb);
+                for worker in net.workers() {
+                    SMALL.send(m, &net, &mb, worker, MsgType::NFrame, 1, |_, _| frame);
+                }
+                wait_for(m, |m| m.read(G_GO) >= workers * (frame + 1));
+                if coherence {
+                    match merge(m, &net, width, height, max_pixels) {
+                        Some(n) => {
+                            total = n;
+                            jobs = true;
+                        }
+                        None => m.annotate(note::FULL_FALLBACK, frame),
+                    }
+                    m.annotate(note::FRAME_PIXELS, total as u32);
+                }
+            }
             m.write(G_PIXELS, 0);
-            for t in 0..tiles.count() {
-                let (_, _, y0, _) = tiles.image_rect(t, width, height);
-                m.write(TILE_NEXT + t, y0);
+            if jobs {
+                // Each worker's first block from its own job list, else a neighbour's
+                // (`pixalloc2`); then one block per request.
+                for worker in net.workers() {
+                    hand_out_job(m, &net, &mb, &tiles, worker, max_pixels, false);
+                }
+            } else {
+                for t in 0..tiles.count() {
+                    let (_, _, y0, _) = tiles.image_rect(t, width, height);
+                    m.write(TILE_NEXT + t, y0);
+                }
+                // Static allocation: each worker's first block from its own tile.
+                for worker in net.workers() {
+                    hand_out(m, &net, &mb, &tiles, worker, width, height, block_rows);
+                }
             }
-            // Static allocation: each worker's first block from its own tile.
-            for worker in net.workers() {
-                hand_out(m, &net, &mb, &tiles, worker, width, height, block_rows);
-            }
-            loop {
+            while (m.read(G_PIXELS) as u64) < total {
                 while let Some(who) = next_request(m) {
-                    hand_out(m, &net, &mb, &tiles, who, width, height, block_rows);
+                    if jobs {
+                        hand_out_job(m, &net, &mb, &tiles, who, max_pixels, true);
+                    } else {
+                        hand_out(m, &net, &mb, &tiles, who, width, height, block_rows);
+                    }
                 }
-                if m.read(G_PIXELS) as u64 >= total {
-                    break;
-                }
-                relieve(m, &net);
-                m.idle();
+                wait_for(m, |m| {
+                    relieve(m, &net);
+                    m.read(G_PIXELS) as u64 >= total || m.read(G_RQ_HEAD) != m.read(G_RQ_TAIL)
+                });
             }
             SMALL.send(m, &net, &mb, PC, MsgType::FrameDone, 2, |_, i| {
                 if i == 0 {
@@ -438,6 +570,22 @@ fn forward_object<S: Scalar, M: Machine>(
     let len = m.read(slot + MAX_OBJECT_WORDS - 1);
     let b = object_box::<S, M>(m, slot);
     let mask = assign(bounds, tiles, &b);
+    // Spheres can move: keep their centres and who holds them.
+    let movers = m.read(G_MOVERS);
+    if m.read(slot) == MsgType::Sphere as u32 && movers < MAX_MOVERS {
+        let e = mover(movers);
+        let id = m.read(slot + 1);
+        m.write(e + MV_ID, id);
+        m.write(e + MV_MOVED, 0);
+        for k in 0..4 {
+            m.write(e + MV_HOLDERS + k, (mask >> (32 * k)) as u32);
+        }
+        for j in 0..3 * S::WORDS as u32 {
+            let v = m.read(slot + 3 + j);
+            m.write(e + MV_CENTER + j, v);
+        }
+        m.write(G_MOVERS, movers + 1);
+    }
     for worker in net.workers() {
         m.charge(Overhead::LoopIteration);
         if mask & (1u128 << worker) != 0 {
@@ -495,6 +643,248 @@ fn hand_out<M: Machine>(
             SMALL.send(m, net, mb, who, MsgType::Pack, 5, |_, i| p[i as usize]);
         }
         None => SMALL.send(m, net, mb, who, MsgType::Wait, 0, |_, _| 0),
+    }
+}
+
+// ---- animation -----------------------------------------------------------------------
+
+fn save_motion<M: Machine>(m: &mut M, st: MotionState) {
+    m.write(G_RAND, st.rand);
+    m.write(G_RANDOM, st.random[0]);
+    m.write(G_RANDOM + 1, st.random[1]);
+}
+
+fn load_motion<M: Machine>(m: &mut M) -> MotionState {
+    MotionState {
+        rand: m.read(G_RAND),
+        random: [m.read(G_RANDOM), m.read(G_RANDOM + 1)],
+    }
+}
+
+fn mover(i: u32) -> Addr {
+    MOVERS + i * MOVER_WORDS
+}
+
+fn load_center<S: Scalar, M: Machine>(m: &mut M, i: u32) -> [S; 3] {
+    let w = S::WORDS as u32;
+    let c = mover(i) + MV_CENTER;
+    [m.load(c), m.load(c + w), m.load(c + 2 * w)]
+}
+
+/// Stores a new centre for mover `i`; marks it moved when a word changed.
+fn set_center<S: Scalar, M: Machine>(m: &mut M, i: u32, c: [S; 3]) {
+    let w = S::WORDS as u32;
+    let base = mover(i) + MV_CENTER;
+    let mut changed = false;
+    for (k, v) in c.iter().enumerate() {
+        let words = v.to_words();
+        for j in 0..w {
+            let a = base + k as u32 * w + j;
+            if m.read(a) != words[j as usize] {
+                changed = true;
+            }
+        }
+        m.store(base + k as u32 * w, *v);
+    }
+    if changed {
+        m.write(mover(i) + MV_MOVED, 1);
+    }
+}
+
+/// The thesis's `update_frame()`: the first `moving` spheres (all when 0) each move by
+/// `SPEED · sin(2π·u)` per axis, from the seeded generator ([`ppds_protocol::motion`]).
+fn random_motion<S: Scalar, M: Machine>(m: &mut M) {
+    m.charge(Overhead::Call);
+    let w = S::WORDS as u32;
+    let speed: S = m.load(G_SCALARS + S_SPEED * w);
+    let mut motion = RandomMotion::<S>::from_state(load_motion(m), speed);
+    let count = m.read(G_MOVERS);
+    let moving = match m.read(G_MOVING) {
+        0 => count,
+        n => n.min(count),
+    };
+    for i in 0..count {
+        m.write(mover(i) + MV_MOVED, 0);
+    }
+    for i in 0..moving {
+        m.charge(Overhead::LoopIteration);
+        let c = load_center::<S, M>(m, i);
+        let c = motion.step(c);
+        set_center::<S, M>(m, i, c);
+    }
+    save_motion(m, motion.state());
+}
+
+/// Motion from the PC: the MOTION message for `frame` (waiting for it), each named
+/// sphere put at its new centre.
+fn scripted_motion<S: Scalar, M: Machine>(m: &mut M, net: &NetConfig, frame: u32) {
+    m.charge(Overhead::Call);
+    let w = S::WORDS as u32;
+    let count = m.read(G_MOVERS);
+    for i in 0..count {
+        m.write(mover(i) + MV_MOVED, 0);
+    }
+    wait_for(m, |m| m.read(G_MOTION_HEAD) != m.read(G_MOTION_TAIL));
+    let h = m.read(G_MOTION_HEAD);
+    let slot = MOTION_RING + (h % MOTION_SLOTS) * MOTION_SLOT_WORDS;
+    let for_frame = m.read(slot + 1);
+    if for_frame != frame {
+        m.fault("MOTION for another frame than the next", for_frame);
+    }
+    let n = m.read(slot + 2);
+    for k in 0..n {
+        m.charge(Overhead::LoopIteration);
+        let e = slot + 3 + k * (1 + 3 * w);
+        let id = m.read(e);
+        let Some(i) = find_mover(m, id) else {
+            m.fault(
+                "MOTION names an object that cannot move (not one of the spheres)",
+                id,
+            );
+        };
+        let c: [S; 3] = [m.load(e + 1), m.load(e + 1 + w), m.load(e + 1 + 2 * w)];
+        set_center::<S, M>(m, i, c);
+    }
+    m.critical(|m| {
+        m.write(G_MOTION_HEAD, h.wrapping_add(1));
+        unmask(m, net.pc_port);
+    });
+}
+
+/// The mover-table index of sphere `id`.
+fn find_mover<M: Machine>(m: &mut M, id: u32) -> Option<u32> {
+    let count = m.read(G_MOVERS);
+    // The table is in id order (the PC sends the objects in id order); search it by
+    // halves, then check.
+    let (mut lo, mut hi) = (0u32, count);
+    while lo < hi {
+        m.charge(Overhead::LoopIteration);
+        let mid = lo + (hi - lo) / 2;
+        let v = m.read(mover(mid) + MV_ID);
+        if v == id {
+            return Some(mid);
+        }
+        if v < id {
+            lo = mid + 1;
+        } else {
+            hi = mid;
+        }
+    }
+    None
+}
+
+/// `motion()` and `box_send()`: to each worker, MOVEDATA with the moved spheres it
+/// holds, (id, centre) each, as many messages as it takes.
+fn send_moves<S: Scalar, M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox) {
+    m.charge(Overhead::Call);
+    let w = S::WORDS as u32;
+    let per = 1 + 3 * w;
+    let max = (SMALL.size - 1 - HEADER_WORDS as u32) / per;
+    let count = m.read(G_MOVERS);
+    for worker in net.workers() {
+        let mut buf = [0u32; 48];
+        let mut n = 0u32;
+        for i in 0..count {
+            m.charge(Overhead::LoopIteration);
+            let e = mover(i);
+            if m.read(e + MV_MOVED) == 0 {
+                continue;
+            }
+            let word = m.read(e + MV_HOLDERS + worker / 32);
+            if word & (1 << (worker % 32)) == 0 {
+                continue;
+            }
+            buf[(n * per) as usize] = m.read(e + MV_ID);
+            for j in 0..3 * w {
+                buf[(n * per + 1 + j) as usize] = m.read(e + MV_CENTER + j);
+            }
+            n += 1;
+            if n == max {
+                SMALL.send(m, net, mb, worker, MsgType::MoveData, n * per, |_, k| {
+                    buf[k as usize]
+                });
+                n = 0;
+            }
+        }
+        if n > 0 {
+            SMALL.send(m, net, mb, worker, MsgType::MoveData, n * per, |_, k| {
+                buf[k as usize]
+            });
+        }
+    }
+}
+
+/// Merges the frame's PIXLIST rectangles into the job lists, sender by sender in node
+/// order (so the lists do not depend on the order the messages arrived in). Returns the
+/// frame's pixels, or `None` when they do not fit (the frame is then rendered in full).
+fn merge<M: Machine>(
+    m: &mut M,
+    net: &NetConfig,
+    width: u32,
+    height: u32,
+    max_pixels: u32,
+) -> Option<u64> {
+    m.charge(Overhead::Call);
+    JOBS.clear(m);
+    if m.read(G_RECTS_OVER) != 0 {
+        return None;
+    }
+    let n = m.read(G_RECTS);
+    let mut total = 0u64;
+    for worker in net.workers() {
+        for i in 0..n {
+            m.charge(Overhead::LoopIteration);
+            let e = RECTS_IN + i * 3;
+            if m.read(e) != worker {
+                continue;
+            }
+            let (xs, ys) = (m.read(e + 1), m.read(e + 2));
+            let r = Rect::new(xs & 0xFFFF, ys & 0xFFFF, xs >> 16, ys >> 16);
+            let Some(r) = r.clamp(width, height) else {
+                continue;
+            };
+            match JOBS.add(m, worker, r, max_pixels) {
+                Ok(p) => total += p,
+                Err(_) => return None,
+            }
+        }
+    }
+    Some(total)
+}
+
+/// The next block for `who` in a coherence frame: from its own job list, else from a
+/// neighbour's (`pixhandler()`'s order), else WAIT (only in answer to a request).
+fn hand_out_job<M: Machine>(
+    m: &mut M,
+    net: &NetConfig,
+    mb: &Mailbox,
+    tiles: &Tiles,
+    who: u32,
+    max_pixels: u32,
+    answer: bool,
+) {
+    m.charge(Overhead::Call);
+    let mut from = who;
+    let mut block = JOBS.take(m, who, max_pixels);
+    if block.is_none() {
+        let mut helpers = [0u32; MAX_NODES];
+        let n = tiles.helpers(who, &mut helpers);
+        for &h in &helpers[..n] {
+            m.charge(Overhead::LoopIteration);
+            if let Some(b) = JOBS.take(m, h, max_pixels) {
+                block = Some(b);
+                from = h;
+                break;
+            }
+        }
+    }
+    match block {
+        Some(b) => {
+            let p = [b.x0, b.y0, b.x1, b.y1, from];
+            SMALL.send(m, net, mb, who, MsgType::Pack, 5, |_, i| p[i as usize]);
+        }
+        None if answer => SMALL.send(m, net, mb, who, MsgType::Wait, 0, |_, _| 0),
+        None => {}
     }
 }
 
@@ -614,8 +1004,89 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             let seed = in_word(m, PORT);
             m.write(G_SEED, seed);
             read_words(m, PORT, G_SCALARS + S_SPEED * w, w);
+            // Optional: the number of spheres the random motion moves (0 = all), then
+            // the illumination nets' threshold.
+            let mut have = 5 + 2 * w;
+            if h.length > have {
+                let moving = in_word(m, PORT);
+                m.write(G_MOVING, moving);
+                have += 1;
+            }
+            if h.length >= have + w {
+                read_words(m, PORT, G_SCALARS + S_THRESHOLD * w, w);
+                have += w;
+            }
+            for _ in have..h.length {
+                let _ = in_word(m, PORT);
+            }
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_START);
+        }
+        Some(MsgType::Motion) => {
+            let t = m.read(G_MOTION_TAIL);
+            if t.wrapping_sub(m.read(G_MOTION_HEAD)) >= MOTION_SLOTS {
+                m.fault("MOTION ring full (the PC port should be masked)", t);
+            }
+            if h.length > MOTION_SLOT_WORDS - 1 || h.length < 2 {
+                m.fault("MOTION message longer than the root's buffer", h.length);
+            }
+            let slot = MOTION_RING + (t % MOTION_SLOTS) * MOTION_SLOT_WORDS;
+            m.write(slot, h.length);
+            read_words(m, PORT, slot + 1, h.length);
+            let n = m.read(slot + 2);
+            if 2 + n * (1 + 3 * w) != h.length {
+                m.fault("MOTION length does not match its object count", n);
+            }
+            m.write(G_MOTION_TAIL, t.wrapping_add(1));
+            if t.wrapping_add(1).wrapping_sub(m.read(G_MOTION_HEAD)) >= MOTION_SLOTS {
+                mask(m, PORT);
+            }
+        }
+        Some(MsgType::Update) => {
+            // Pairs (object id, 1 = now holds it / 0 = dropped it): the holder lists.
+            for _ in 0..h.length / 2 {
+                let id = in_word(m, PORT);
+                let holds = in_word(m, PORT);
+                if let Some(i) = find_mover(m, id) {
+                    let k = h.source / 32;
+                    if k < 4 {
+                        let a = mover(i) + MV_HOLDERS + k;
+                        let word = m.read(a);
+                        let bit = 1 << (h.source % 32);
+                        m.write(a, if holds != 0 { word | bit } else { word & !bit });
+                    }
+                }
+            }
+            for _ in 0..h.length % 2 {
+                let _ = in_word(m, PORT);
+            }
+            let n = m.read(G_UPDATES);
+            m.write(G_UPDATES, n + 1);
+        }
+        Some(MsgType::PixList) => {
+            // Rectangles (x0, y0, x1, y1), inclusive: recorded here, merged by the main
+            // loop once every worker has said GO.
+            for _ in 0..h.length / 4 {
+                let x0 = in_word(m, PORT);
+                let y0 = in_word(m, PORT);
+                let x1 = in_word(m, PORT);
+                let y1 = in_word(m, PORT);
+                let n = m.read(G_RECTS);
+                if n >= MAX_RECTS_IN || x1 > 0xFFFF || y1 > 0xFFFF || x0 > x1 || y0 > y1 {
+                    if n >= MAX_RECTS_IN {
+                        m.write(G_RECTS_OVER, 1);
+                    }
+                    continue;
+                }
+                let e = RECTS_IN + n * 3;
+                m.write(e, h.source);
+                m.write(e + 1, x0 | x1 << 16);
+                m.write(e + 2, y0 | y1 << 16);
+                m.write(G_RECTS, n + 1);
+            }
+            for _ in 0..h.length % 4 {
+                let _ = in_word(m, PORT);
+            }
         }
         Some(MsgType::Stop) => {
             let f = m.read(G_FLAGS);
