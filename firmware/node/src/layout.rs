@@ -45,6 +45,39 @@ pub(crate) const G_PACK_HEAD: Addr = G + 19;
 pub(crate) const G_PACK_TAIL: Addr = G + 20;
 pub(crate) const G_STUBS: Addr = G + 21;
 pub(crate) const G_REQ_PENDING: Addr = G + 22; // 4 words: a bit per node
+                                               // ---- animation (docs/coherence.md) ----
+/// The latest NFRAME's frame number.
+pub(crate) const G_NFRAME: Addr = G + 26;
+/// FLASH messages received (all frames).
+pub(crate) const G_FLASH: Addr = G + 27;
+/// Last NETMAP messages received (all frames).
+pub(crate) const G_NETMAPS: Addr = G + 28;
+/// Entries in the MOVEDATA inbox.
+pub(crate) const G_MOVED_N: Addr = G + 29;
+/// Records in the XFER inbox.
+pub(crate) const G_XFER_N: Addr = G + 30;
+/// Ids in the NETMAP inbox.
+pub(crate) const G_NETMAP_N: Addr = G + 31;
+/// One past the last word the cache may use (`MEMORY_END` for a single frame; below the
+/// animation tables and the object list when animating).
+pub(crate) const G_CACHE_END: Addr = G + 32;
+/// Base of the animation tables (0: none).
+pub(crate) const G_ANIM: Addr = G + 33;
+/// Slots of the net table (a power of two; 0: no nets).
+pub(crate) const G_NET_SLOTS: Addr = G + 34;
+/// Live entries of the net table.
+pub(crate) const G_NET_LIVE: Addr = G + 35;
+/// Times the cache was emptied to make room (the shadow cache is cleared after one).
+pub(crate) const G_EVICTIONS: Addr = G + 36;
+/// Net entries sent to other workers since the last frame's update.
+pub(crate) const G_NETS_SENT: Addr = G + 37;
+/// [`G_EVICTIONS`] when the shadow cache was last cleared.
+pub(crate) const G_EVICTIONS_SEEN: Addr = G + 38;
+/// The scene's bounds (6 scalars, room for 2-word scalars): the workers' spaces are
+/// the root's tiles of them.
+pub(crate) const G_BOUNDS: Addr = G + 40;
+/// The illumination nets' threshold (a scalar).
+pub(crate) const G_THRESHOLD: Addr = G + 52;
 pub(crate) const FLAG_VIEW: u32 = 1;
 pub(crate) const FLAG_LOBJ: u32 = 2;
 pub(crate) const FLAG_STOP: u32 = 4;
@@ -78,6 +111,55 @@ pub(crate) const IMAGE: Pool = Pool {
     count: 2,
     size: 1 + 4 + 4 + MAX_BLOCK,
 };
+/// MOVEDATA entries one frame may bring (moved objects this worker holds): id and the
+/// centre (room for 2-word scalars).
+pub const MAX_MOVED: u32 = 128;
+pub(crate) const MOVED_ENTRY: u32 = 7;
+/// Objects the XFER inbox holds per frame, and the words of each slot (a length word
+/// and the record: a sphere's record with 2-word scalars is 25 words).
+pub const MAX_XFER: u32 = 32;
+pub(crate) const XFER_SLOT: u32 = 26;
+/// Object ids a frame's NETMAPs may name, in (from the other workers) and out (this
+/// worker's own moved objects' nets).
+pub const MAX_NETMAP: u32 = 256;
+/// Net-table slots when memory allows ([`MIN_NET_SLOTS`] otherwise). Two words a slot;
+/// the table is kept at most three-quarters full.
+pub const NET_SLOTS: u32 = 1024;
+/// The smallest net table.
+pub const MIN_NET_SLOTS: u32 = 256;
+
+/// Words of the animation tables (taken from the top of the permanent arena when a run
+/// has more than one frame): the MOVEDATA, XFER and NETMAP inboxes, the outgoing NETMAP
+/// set and, with coherence, the net table of `net_slots` slots.
+pub const fn anim_words(net_slots: u32) -> u32 {
+    MAX_MOVED * MOVED_ENTRY + MAX_XFER * XFER_SLOT + 2 * MAX_NETMAP + 2 * net_slots
+}
+
+/// The animation tables at `base`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Anim {
+    pub moved: Addr,
+    pub xfer: Addr,
+    pub netmap_in: Addr,
+    pub netmap_out: Addr,
+    pub net: Addr,
+}
+
+impl Anim {
+    pub const fn at(base: Addr) -> Anim {
+        let xfer = base + MAX_MOVED * MOVED_ENTRY;
+        let netmap_in = xfer + MAX_XFER * XFER_SLOT;
+        let netmap_out = netmap_in + MAX_NETMAP;
+        Anim {
+            moved: base,
+            xfer,
+            netmap_in,
+            netmap_out,
+            net: netmap_out + MAX_NETMAP,
+        }
+    }
+}
+
 /// First word of the scene memory.
 pub const MEMORY_BASE: Addr = IMAGE.base + IMAGE.count * IMAGE.size;
 /// One past the last word of local SRAM.

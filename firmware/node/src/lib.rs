@@ -24,7 +24,9 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod anim;
 pub mod layout;
+pub mod nets;
 
 use c40::cost::Overhead;
 use c40::memmap::Addr;
@@ -95,6 +97,34 @@ impl<S: Scalar> Worker<S> {
         let list = Arena::from_words(load4(m, G_LIST));
         let count = m.read(G_NOBJ);
         let list_addr = list.base() + list.size() - count;
+        let flags = m.read(G_RUN_FLAGS);
+        let animated = m.read(G_FRAMES) > 1;
+        let coherence = flags & 4 != 0 && animated;
+        m.write(G_CACHE_END, MEMORY_END);
+        if animated {
+            // The animation tables, for good at the top of the permanent arena: the
+            // cache must stay below them (and below the object list, kept for the
+            // rebuilds).
+            let need = ppds_raytrace::footprint::hierarchy_words(count as u64 + MAX_XFER as u64, w)
+                .1
+                + ppds_raytrace::footprint::build_scratch_words(count as u64 + MAX_XFER as u64, w);
+            let mut slots = if coherence { NET_SLOTS } else { 0 };
+            while slots > MIN_NET_SLOTS
+                && (anim_words(slots) as u64 + need) > perm.available() as u64
+            {
+                slots /= 2;
+            }
+            let base = match perm.alloc_scratch(anim_words(slots)) {
+                Ok(a) => a,
+                Err(e) => fail(m, Error::OutOfMemory(e)),
+            };
+            m.write(G_ANIM, base);
+            m.write(G_NET_SLOTS, slots);
+            m.write(G_CACHE_END, base);
+            if let Some(nets) = nets::Nets::of(m) {
+                nets.clear(m);
+            }
+        }
         // The list of object addresses sits at the top of the list arena; the build's
         // work arrays come from the top of the permanent arena.
         let h = match build::<S, M>(m, &mut perm, list_addr, count) {
@@ -113,23 +143,7 @@ impl<S: Scalar> Worker<S> {
         serve_pending::<M>(m, &net, &mb);
 
         // 2. BV to every other worker, then wait for theirs; GO to the root.
-        let root_addr = h.root_addr();
-        let mut bv = [0u32; 1 + 12];
-        bv[0] = net.me;
-        for axis in 0..3 {
-            for hi in 0..2u32 {
-                let v: S = m.load(root_addr + ppds_raytrace::layout::obj::extent(w, axis, hi));
-                let words = v.to_words();
-                for j in 0..w {
-                    bv[(1 + (hi * 3 + axis) * w + j) as usize] = words[j as usize];
-                }
-            }
-        }
-        for other in net.workers().filter(|&o| o != net.me) {
-            SMALL.send(m, &net, &mb, other, MsgType::Bv, 1 + 6 * w, |_, i| {
-                bv[i as usize]
-            });
-        }
+        send_bv::<S, M>(m, &net, &mb, h.root_addr());
         let others = net.worker_count().saturating_sub(1);
         wait_until(m, |m| m.read(G_BV_COUNT) >= others);
         SMALL.send(m, &net, &mb, net.root, MsgType::Go, 0, |_, _| 0);
@@ -140,7 +154,6 @@ impl<S: Scalar> Worker<S> {
             Ok(s) => s,
             Err(e) => fail(m, e),
         };
-        let flags = m.read(G_RUN_FLAGS);
         let opts = Options {
             search: if flags & 2 != 0 {
                 Search::LocalFirst
@@ -154,10 +167,23 @@ impl<S: Scalar> Worker<S> {
             },
             shadow_cache: true,
         };
+        let threshold: S = m.load(G_THRESHOLD);
+        let mut observer = anim::NetObserver::new(threshold);
         let mut which = 0u32;
+        let mut frame = 0u32;
         loop {
-            wait_until(m, |m| pending_pack(m) || m.read(G_FLAGS) & FLAG_STOP != 0);
-            let Some(block) = pop_pack(m) else { break };
+            wait_until(m, |m| {
+                pending_pack(m) || m.read(G_NFRAME) > frame || m.read(G_FLAGS) & FLAG_STOP != 0
+            });
+            let Some(block) = pop_pack(m) else {
+                let next = m.read(G_NFRAME);
+                if next > frame && animated {
+                    frame = next;
+                    anim::next_scene::<S, M>(m, &net, &mb, &scene, frame, coherence);
+                    continue;
+                }
+                break;
+            };
             // Double-buffered IMAGE messages: wait until this buffer's last one has gone.
             let buf = IMAGE.base + which * IMAGE.size;
             which ^= 1;
@@ -171,6 +197,7 @@ impl<S: Scalar> Worker<S> {
                 opts,
                 block,
                 buf + 1 + HEADER_WORDS as u32 + 4,
+                coherence.then_some(&mut observer),
             );
             let [x0, y0, x1, y1] = block;
             let pixels = (x1 - x0 + 1) * (y1 - y0 + 1);
@@ -194,7 +221,34 @@ impl<S: Scalar> Worker<S> {
     }
 }
 
-fn fail<M: Machine>(m: &mut M, e: Error) -> ! {
+/// Sends this worker's BV (the bounds of its hierarchy's root at `root_addr`) to every
+/// other worker.
+pub(crate) fn send_bv<S: Scalar, M: Machine>(
+    m: &mut M,
+    net: &NetConfig,
+    mb: &Mailbox,
+    root_addr: Addr,
+) {
+    let w = S::WORDS as u32;
+    let mut bv = [0u32; 1 + 12];
+    bv[0] = net.me;
+    for axis in 0..3 {
+        for hi in 0..2u32 {
+            let v: S = m.load(root_addr + ppds_raytrace::layout::obj::extent(w, axis, hi));
+            let words = v.to_words();
+            for j in 0..w {
+                bv[(1 + (hi * 3 + axis) * w + j) as usize] = words[j as usize];
+            }
+        }
+    }
+    for other in net.workers().filter(|&o| o != net.me) {
+        SMALL.send(m, net, mb, other, MsgType::Bv, 1 + 6 * w, |_, i| {
+            bv[i as usize]
+        });
+    }
+}
+
+pub(crate) fn fail<M: Machine>(m: &mut M, e: Error) -> ! {
     let (what, value) = match e {
         Error::OutOfMemory(a) => ("the worker's memory is full", a.needed),
         Error::BadIndex { what, index, .. } => (what, index),
@@ -211,11 +265,11 @@ fn fail<M: Machine>(m: &mut M, e: Error) -> ! {
     m.fault(what, value)
 }
 
-fn load4<M: Machine>(m: &mut M, a: Addr) -> [u32; 4] {
+pub(crate) fn load4<M: Machine>(m: &mut M, a: Addr) -> [u32; 4] {
     [m.read(a), m.read(a + 1), m.read(a + 2), m.read(a + 3)]
 }
 
-fn store4<M: Machine>(m: &mut M, a: Addr, w: [u32; 4]) {
+pub(crate) fn store4<M: Machine>(m: &mut M, a: Addr, w: [u32; 4]) {
     for (i, v) in w.into_iter().enumerate() {
         m.write(a + i as u32, v);
     }
@@ -296,7 +350,9 @@ fn spaces<M: Machine>(m: &mut M, net: &NetConfig, out: &mut [Hierarchy; MAX_NODE
 }
 
 /// Traces a block (inclusive corners) into `out`, fetching remote memories as rays need
-/// them.
+/// them; with an observer, every pixel's shadow and illumination events go into the
+/// nets.
+#[allow(clippy::too_many_arguments)]
 fn trace_block<S: Scalar, M: Machine>(
     m: &mut M,
     net: &NetConfig,
@@ -305,6 +361,7 @@ fn trace_block<S: Scalar, M: Machine>(
     opts: Options,
     [x0, y0, x1, y1]: [u32; 4],
     out: Addr,
+    mut observer: Option<&mut anim::NetObserver<S>>,
 ) {
     let mut list = [Hierarchy { base: 0, root: 0 }; MAX_NODES];
     let width = x1 - x0 + 1;
@@ -314,6 +371,15 @@ fn trace_block<S: Scalar, M: Machine>(
     let mut next = 0u32;
     let mut retries = 0u32;
     'restart: while next < total {
+        // A cache emptied to make room leaves the shadow cache pointing at overwritten
+        // records: clear it.
+        let evictions = m.read(G_EVICTIONS);
+        if evictions != m.read(G_EVICTIONS_SEEN) {
+            m.write(G_EVICTIONS_SEEN, evictions);
+            for i in 0..scene.nlights * scene.max_level {
+                m.write(scene.cache + i, 0);
+            }
+        }
         let n = spaces(m, net, &mut list);
         let mut tracer = match Tracer::<S>::new(m, scene, &list[..n], opts) {
             Ok(t) => t,
@@ -322,14 +388,24 @@ fn trace_block<S: Scalar, M: Machine>(
         while next < total {
             m.charge(Overhead::LoopIteration);
             let (x, y) = (x0 + next % width, y0 + next / width);
-            match tracer.trace_pixel(m, &mut Quiet, x, y) {
+            let traced = match observer.as_deref_mut() {
+                Some(obs) => tracer.trace_pixel(m, obs, x, y),
+                None => tracer.trace_pixel(m, &mut Quiet, x, y),
+            };
+            match traced {
                 Ok(c) => {
                     let word = pixel_word(c, opts.format);
                     m.write(out + next, word);
                     next += 1;
                     retries = 0;
+                    if let Some(obs) = observer.as_deref_mut() {
+                        obs.commit(m, net, mb);
+                    }
                 }
                 Err(Error::NeedSpace { owner, .. }) => {
+                    if let Some(obs) = observer.as_deref_mut() {
+                        obs.discard();
+                    }
                     retries += 1;
                     if retries > 2 * net.nodes {
                         // Every memory this pixel needs cannot be in the cache at once.
@@ -360,7 +436,7 @@ fn fetch<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, owner: u32) {
 }
 
 /// Serves the memory requests recorded before the hierarchy was built.
-fn serve_pending<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox) {
+pub(crate) fn serve_pending<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox) {
     m.critical(|m| {
         let pending = [
             m.read(G_REQ_PENDING),
@@ -549,6 +625,20 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             if let Some(scene) = open_scene::<S, M>(m) {
                 scene.set_epsilon(m, eps);
             }
+            // The scene's bounds and the nets' threshold (after ε).
+            let mut have = 2 + w;
+            if h.length >= have + 7 * w {
+                for k in 0..6 {
+                    let v = read_scalar::<S, M>(m, PORT);
+                    m.store(G_BOUNDS + k * w, v);
+                }
+                let t = read_scalar::<S, M>(m, PORT);
+                m.store(G_THRESHOLD, t);
+                have += 7 * w;
+            }
+            for _ in have..h.length {
+                let _ = in_word(m, PORT);
+            }
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_LOBJ);
         }
@@ -607,6 +697,95 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             }
         }
         Some(MsgType::RemoteObject) => receive_memory(m, PORT, h.length),
+        Some(MsgType::MoveData) => {
+            // (id, centre) per moved object this worker holds, for the next NFRAME.
+            let per = 1 + 3 * w;
+            let anim = m.read(G_ANIM);
+            if anim == 0 || h.length % per != 0 {
+                m.fault("MOVEDATA without animation tables, or malformed", h.length);
+            }
+            let base = Anim::at(anim).moved;
+            for _ in 0..h.length / per {
+                let n = m.read(G_MOVED_N);
+                if n >= MAX_MOVED {
+                    m.fault("more moved objects in a frame than the worker's buffer", n);
+                }
+                let e = base + n * MOVED_ENTRY;
+                for k in 0..per {
+                    let v = in_word(m, PORT);
+                    m.write(e + k, v);
+                }
+                m.write(G_MOVED_N, n + 1);
+            }
+        }
+        Some(MsgType::NFrame) => {
+            let frame = in_word(m, PORT);
+            for _ in 1..h.length {
+                let _ = in_word(m, PORT);
+            }
+            m.write(G_NFRAME, frame);
+        }
+        Some(MsgType::Transfer) => {
+            // An object that entered this worker's space: its whole record.
+            let anim = m.read(G_ANIM);
+            let n = m.read(G_XFER_N);
+            if anim == 0 || n >= MAX_XFER || h.length + 1 > XFER_SLOT {
+                m.fault("XFER inbox full (or the record too long)", h.length);
+            }
+            let slot = Anim::at(anim).xfer + n * XFER_SLOT;
+            m.write(slot, h.length);
+            for k in 0..h.length {
+                let v = in_word(m, PORT);
+                m.write(slot + 1 + k, v);
+            }
+            m.write(G_XFER_N, n + 1);
+        }
+        Some(MsgType::Flash) => {
+            for _ in 0..h.length {
+                let _ = in_word(m, PORT);
+            }
+            let n = m.read(G_FLASH);
+            m.write(G_FLASH, n + 1);
+        }
+        Some(MsgType::NetMap) => {
+            // last flag, then ids of objects on moved objects' nets.
+            let last = if h.length > 0 { in_word(m, PORT) } else { 1 };
+            let anim = m.read(G_ANIM);
+            if anim == 0 {
+                m.fault("NETMAP without animation tables", h.length);
+            }
+            let base = Anim::at(anim).netmap_in;
+            for _ in 1..h.length.max(1) {
+                let id = in_word(m, PORT);
+                let n = m.read(G_NETMAP_N);
+                if n >= MAX_NETMAP {
+                    m.fault("NETMAP inbox full", id);
+                }
+                m.write(base + n, id);
+                m.write(G_NETMAP_N, n + 1);
+            }
+            if last != 0 {
+                let n = m.read(G_NETMAPS);
+                m.write(G_NETMAPS, n + 1);
+            }
+        }
+        Some(k @ (MsgType::Luxes | MsgType::Shadows)) => {
+            // (object, related object): an entry for an object of this worker's
+            // permanent memory, seen by another worker.
+            let x = if h.length > 0 { in_word(m, PORT) } else { 0 };
+            let y = if h.length > 1 { in_word(m, PORT) } else { 0 };
+            for _ in 2..h.length {
+                let _ = in_word(m, PORT);
+            }
+            if let Some(nets) = nets::Nets::of(m) {
+                let kind = if k == MsgType::Luxes {
+                    nets::ILLUM
+                } else {
+                    nets::SHADOW
+                };
+                nets.confirm(m, x, kind, y);
+            }
+        }
         _ => m.fault("the worker received a message it does not handle", h.kind),
     }
     let _ = w;
@@ -693,7 +872,8 @@ fn receive_memory<M: Machine>(m: &mut M, port: u8, len: u32) {
     }
     let base = m.read(G_CACHE_BASE);
     let mut top = m.read(G_CACHE_TOP);
-    if top + n > MEMORY_END {
+    let end = m.read(G_CACHE_END);
+    if top + n > end {
         // Evict everything.
         for node in 0..MAX_NODES as u32 {
             let e = CACHE_TABLE + node * CACHE_ENTRY;
@@ -701,8 +881,10 @@ fn receive_memory<M: Machine>(m: &mut M, port: u8, len: u32) {
                 m.write(e, CACHE_EMPTY);
             }
         }
+        let ev = m.read(G_EVICTIONS);
+        m.write(G_EVICTIONS, ev + 1);
         top = base;
-        if top + n > MEMORY_END {
+        if top + n > end {
             m.fault("a remote memory is larger than the cache", n);
         }
     }
