@@ -139,3 +139,49 @@ fn thesis_20_at_64x48_is_the_same_on_one_two_and_three_workers_and_near_the_refe
 fn balls_2_in_rgb_is_the_same_on_one_two_and_three_workers_and_near_the_reference() {
     check("balls-2", Some(scene_path("balls-2.nff")), true);
 }
+
+/// The full-size measurement of `docs/results.md` (thesis-20, 640×480, frame 1 on the
+/// PPDS): `cargo test --release -p ppds-integration --test e2e_render -- --ignored
+/// --nocapture`.
+#[test]
+#[ignore = "full-size measurement: run with --release -- --ignored --nocapture"]
+fn thesis_20_full_size_frame_1() {
+    let opts = RunOptions {
+        frames: Some(1),
+        keep_frames: true,
+        ..RunOptions::default()
+    };
+    let s = run::run(&opts).unwrap_or_else(|e| panic!("{e}"));
+    let scene = ppds_host::nff::parse_str(run::THESIS_20, "thesis-20.nff")
+        .unwrap()
+        .scene;
+    let reference = reference::render(
+        &scene,
+        640,
+        480,
+        &reference::Options {
+            threads: 2,
+            ..Default::default()
+        },
+    );
+    let c = s.frames[0].image.compare(&reference).unwrap();
+    let r = &s.report;
+    let f = &r.frames[0];
+    eprintln!(
+        "thesis-20 640x480 frame 1: {:.3} s emulated; printer port {} bytes, busy {:.4} s, bytes/166000 = {:.4} s; \
+         workers' mean compute {:.1}% wait {:.1}%; PSNR {:.2} dB ({} pixels differ, max {}); wall {:.2} s, RTF {:.2}, peak RSS {:?} KiB",
+        f.seconds,
+        f.printer_port.bytes,
+        f.printer_port.busy_seconds,
+        f.printer_port.bytes_over_rate_seconds,
+        100.0 * f.split.worker_compute / f.cycles as f64,
+        100.0 * f.split.worker_wait / f.cycles as f64,
+        c.psnr,
+        c.differing,
+        c.max_diff,
+        r.host.wall_seconds,
+        r.host.real_time_factor,
+        r.host.peak_rss_kib
+    );
+    assert!(c.psnr >= MIN_PSNR_DB);
+}
