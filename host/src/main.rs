@@ -11,7 +11,7 @@
 //! ```
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use ppds_host::run::{self, RunError, RunOptions, ScalarKind};
+use ppds_host::run::{self, Backend, RunError, RunOptions, ScalarKind};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
@@ -54,6 +54,24 @@ impl From<ScalarArg> for ScalarKind {
             ScalarArg::C40 => ScalarKind::C40,
             ScalarArg::F32 => ScalarKind::F32,
             ScalarArg::F64 => ScalarKind::F64,
+        }
+    }
+}
+
+/// Which emulator runs the firmware.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum BackendArg {
+    /// The timed emulator: per-frame emulated times.
+    Timed,
+    /// The functional backend: the same firmware with no time (untimed report).
+    Functional,
+}
+
+impl From<BackendArg> for Backend {
+    fn from(b: BackendArg) -> Backend {
+        match b {
+            BackendArg::Timed => Backend::Timed,
+            BackendArg::Functional => Backend::Functional,
         }
     }
 }
@@ -103,6 +121,12 @@ struct RunArgs {
     /// No progress lines on stderr.
     #[arg(long, short)]
     quiet: bool,
+    /// The emulator: timed, or functional (no time; the firmware's arithmetic unmetered).
+    #[arg(long, value_enum, default_value_t = BackendArg::Timed)]
+    backend: BackendArg,
+    /// The self-intersection epsilon sent in START, scene units [default: 1e-4].
+    #[arg(long, value_name = "E", value_parser = parse_epsilon)]
+    epsilon: Option<f64>,
 }
 
 #[derive(Debug, Args)]
@@ -237,6 +261,16 @@ fn parse_speed(s: &str) -> Result<f64, String> {
     }
 }
 
+/// A finite epsilon, at least 0.
+fn parse_epsilon(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "{s:?} is not an epsilon (a distance in scene units, at least 0)"
+        )),
+    }
+}
+
 impl RunArgs {
     fn options(&self) -> RunOptions {
         RunOptions {
@@ -255,16 +289,23 @@ impl RunArgs {
             keep_frames: false,
             rgb: self.rgb,
             speed: self.speed,
+            backend: self.backend.into(),
+            epsilon: self
+                .epsilon
+                .unwrap_or_else(|| RunOptions::default().epsilon),
             ..RunOptions::default()
         }
     }
 }
 
 fn run_command(a: &RunArgs) -> ExitCode {
-    let opts = a.options();
-    if opts.progress {
+    let mut opts = a.options();
+    let functional = opts.backend == Backend::Functional;
+    // The PC's progress lines give emulated times, which a functional run has not.
+    opts.progress &= !functional;
+    if !a.quiet {
         eprintln!(
-            "ppds: rendering {} on {} ({} arithmetic); frames go to {}",
+            "ppds: rendering {} on {} ({} arithmetic{}); frames go to {}",
             opts.scene
                 .as_ref()
                 .map_or(run::THESIS_20_NAME.to_string(), |p| p.display().to_string()),
@@ -274,19 +315,24 @@ fn run_command(a: &RunArgs) -> ExitCode {
                 (None, None) => "the PPDS (3 workers)".to_string(),
             },
             opts.scalar,
+            if functional {
+                ", functional backend: untimed"
+            } else {
+                ""
+            },
             a.out.display()
         );
     }
     match run::run(&opts) {
         Ok(s) => {
-            print!("{}", s.report.table());
+            print!("{}", s.table());
             if let Some(j) = &opts.json {
                 eprintln!("ppds: report written to {}", j.display());
             }
             ExitCode::SUCCESS
         }
         Err(RunError::Failed(s)) => {
-            print!("{}", s.report.table());
+            print!("{}", s.table());
             eprintln!("ppds: error: {}", RunError::Failed(s));
             ExitCode::FAILURE
         }
@@ -444,6 +490,8 @@ mod tests {
         assert_eq!(o.out, Some(PathBuf::from("out")));
         assert_eq!(o.scalar, ScalarKind::C40);
         assert!(o.progress && !o.rgb);
+        assert_eq!(o.backend, Backend::Timed);
+        assert_eq!(o.epsilon, 1e-4);
     }
 
     #[test]
@@ -473,6 +521,10 @@ mod tests {
             "--speed",
             "5",
             "-q",
+            "--backend",
+            "functional",
+            "--epsilon",
+            "0.001",
         ]);
         let o = a.options();
         assert_eq!(o.scene, Some(PathBuf::from("s.nff")));
@@ -486,6 +538,8 @@ mod tests {
         assert_eq!(o.json, Some(PathBuf::from("r.json")));
         assert!(o.rgb && !o.progress);
         assert_eq!(o.speed, 5.0);
+        assert_eq!(o.backend, Backend::Functional);
+        assert_eq!(o.epsilon, 0.001);
         let t = run_args(&["run", "--topology", "grid.toml"]).options();
         assert_eq!(t.topology, Some(PathBuf::from("grid.toml")));
     }
@@ -505,6 +559,8 @@ mod tests {
         assert!(msg(&["run", "--quantum", "-5"]).contains("'-5'"));
         assert!(msg(&["run", "--quantum", "1.5"]).contains("--quantum"));
         assert!(msg(&["run", "--speed", "nan"]).contains("is not a speed"));
+        assert!(msg(&["run", "--backend", "fast"]).contains("possible values: timed, functional"));
+        assert!(msg(&["run", "--epsilon=-1"]).contains("is not an epsilon"));
         assert!(
             msg(&["run", "--nodes", "2", "--topology", "t.toml"]).contains("cannot be used with")
         );

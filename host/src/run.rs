@@ -21,6 +21,7 @@ use crate::scene::{Scene, Shape};
 use c40::memmap::{MemoryMap, LOCAL_SRAM_BASE};
 use c40::{Machine, Metered, Scalar, F40};
 use c40_sim::commport::LinkTiming;
+use c40_sim::functional::FunctionalNetwork;
 use c40_sim::meter::SimMeter;
 use c40_sim::topology::{self, RootAt, Topology, TopologyError};
 use c40_sim::trace::file::FileSink;
@@ -89,6 +90,46 @@ impl FromStr for ScalarKind {
     }
 }
 
+/// Which emulator runs the firmware.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Backend {
+    /// The timed emulator (`c40_sim::Network`): every operation, access and word charged
+    /// to the node's clock, per-frame emulated times (the default).
+    #[default]
+    Timed,
+    /// The functional backend (`c40_sim::functional::FunctionalNetwork`): the same
+    /// firmware, comm ports, DMA and card with no time, the firmware's arithmetic
+    /// unmetered (native). The report has frames and images but no emulated times.
+    Functional,
+}
+
+impl Backend {
+    /// The name on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Timed => "timed",
+            Backend::Functional => "functional",
+        }
+    }
+}
+
+impl fmt::Display for Backend {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Backend {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "timed" => Ok(Backend::Timed),
+            "functional" => Ok(Backend::Functional),
+            _ => Err(format!("unknown backend {s:?} (use timed or functional)")),
+        }
+    }
+}
+
 /// What to run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunOptions {
@@ -128,6 +169,10 @@ pub struct RunOptions {
     pub block_rows: u32,
     /// Pixels per block afterwards.
     pub max_pixels: u32,
+    /// Which emulator runs the firmware.
+    pub backend: Backend,
+    /// The self-intersection epsilon sent in START, scene units.
+    pub epsilon: f64,
 }
 
 impl Default for RunOptions {
@@ -152,6 +197,8 @@ impl Default for RunOptions {
             printer_rate: PRINTER_PORT_BYTES_PER_SECOND,
             block_rows: st.block_rows,
             max_pixels: st.max_pixels,
+            backend: Backend::Timed,
+            epsilon: st.epsilon,
         }
     }
 }
@@ -167,6 +214,35 @@ pub struct RunSummary {
     pub written: Written,
     /// Warnings from reading the scene.
     pub scene_warnings: Vec<String>,
+}
+
+impl RunSummary {
+    /// The report as a table: [`Report::table`] for a timed run; for a functional run
+    /// (no time), the setup, the frames, the words per link and the wall time.
+    pub fn table(&self) -> String {
+        let r = &self.report;
+        if r.run.backend != Backend::Functional.name() {
+            return r.table();
+        }
+        let i = &r.run;
+        let mut out = format!(
+            "ppds run (functional backend, untimed: no emulated times): {} on {} ({} nodes), {}x{} {}, {} arithmetic, seed {}\n",
+            i.scene, i.topology, i.nodes, i.width, i.height, i.pixels, i.scalar, i.seed
+        );
+        out += &format!(
+            "frames completed: {} of {}; printer-port bytes to the board {}, to the PC {}\n",
+            r.outcome.frames_completed, i.frames, r.card.bytes_to_board, r.card.bytes_to_pc
+        );
+        out += &format!(
+            "wall time: {:.3} s{}\n",
+            r.host.wall_seconds,
+            r.host.peak_rss_kib.map_or(String::new(), |k| format!(
+                ", peak RSS {:.1} MB",
+                k as f64 / 1024.0
+            ))
+        );
+        out
+    }
 }
 
 /// A worker's share of the scene that does not fit its memory.
@@ -271,6 +347,22 @@ pub trait Firmware {
     /// `cfg.me == cfg.root`, else a worker.
     fn add_node(&self, net: &mut Network, cfg: NetConfig, tiles: Tiles);
 
+    /// Adds node `cfg.me` to a functional (untimed) network, the firmware computing in
+    /// its unmetered scalar.
+    ///
+    /// # Errors
+    /// This firmware has no functional version (the default).
+    fn add_functional_node(
+        &self,
+        _net: &mut FunctionalNetwork,
+        _cfg: NetConfig,
+        _tiles: Tiles,
+    ) -> Result<(), RunError> {
+        Err(RunError::Options(
+            "this firmware cannot run on the functional backend".into(),
+        ))
+    }
+
     /// The words of local SRAM the program keeps for itself below the scene, for the
     /// memory table: `(root, worker)`.
     fn reserved_words(&self) -> (u32, u32) {
@@ -339,6 +431,27 @@ impl<T: Scalar> Firmware for Thesis<T> {
                 ),
             );
         }
+    }
+
+    fn add_functional_node(
+        &self,
+        net: &mut FunctionalNetwork,
+        cfg: NetConfig,
+        tiles: Tiles,
+    ) -> Result<(), RunError> {
+        let map = MemoryMap::PPDS;
+        if cfg.me == cfg.root {
+            net.add_node(
+                map,
+                RootProgram::<T>(ppds_root::RootConfig { net: cfg, tiles }, PhantomData),
+            );
+        } else {
+            net.add_node(
+                map,
+                WorkerProgram::<T>(ppds_node::WorkerConfig { net: cfg }, PhantomData),
+            );
+        }
+        Ok(())
     }
 
     fn reserved_words(&self) -> (u32, u32) {
@@ -735,6 +848,26 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
     if frames == 0 {
         return Err(RunError::Options("--frames must be at least 1".into()));
     }
+    if !(opts.epsilon.is_finite() && opts.epsilon >= 0.0) {
+        return Err(RunError::Options(format!(
+            "epsilon {} must be a finite number of scene units, at least 0",
+            opts.epsilon
+        )));
+    }
+    if opts.backend == Backend::Functional {
+        if opts.trace.is_some() {
+            return Err(RunError::Options(
+                "--trace needs the timed backend: the functional backend has no time to record"
+                    .into(),
+            ));
+        }
+        if opts.quantum.is_some() {
+            return Err(RunError::Options(
+                "--quantum is a setting of the timed backend; the functional backend has no time"
+                    .into(),
+            ));
+        }
+    }
     if !opts.speed.is_finite() {
         return Err(RunError::Options(format!(
             "motion speed {} is not a number",
@@ -769,7 +902,7 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
         flags: if opts.rgb { flags::RGB } else { 0 } | flags::RANDOM_MOTION,
         block_rows: opts.block_rows,
         max_pixels: opts.max_pixels,
-        epsilon: StartParams::default().epsilon,
+        epsilon: opts.epsilon,
         seed: opts.seed,
         speed: opts.speed,
     };
@@ -812,6 +945,43 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
         writer.as_ref().and_then(FrameWriter::sender),
     );
     let card = Card::new(pc, opts.printer_rate).map_err(RunError::Options)?;
+    let tiles = Tiles::for_network(topology.node_count() as u32, root as u32);
+
+    if opts.backend == Backend::Functional {
+        let info = RunInfo {
+            scene: scene_name,
+            topology: topology.name().to_string(),
+            nodes: topology.node_count(),
+            root,
+            card: (card_at.node, card_at.port.number()),
+            scalar: <F::Wire as Scalar>::NAME.to_string(),
+            backend: Backend::Functional.name().to_string(),
+            quantum: 0,
+            seed: opts.seed,
+            width,
+            height,
+            pixels: format.to_string(),
+            frames,
+            epsilon: opts.epsilon,
+            printer_port_bytes_per_second: opts.printer_rate,
+            cycles_per_second: c40_sim::time::CYCLES_PER_SECOND,
+            link_word_cycles: 0,
+        };
+        return run_functional(
+            firmware,
+            FunctionalSetup {
+                configs: &configs,
+                tiles,
+                topology: &topology,
+                card,
+                info,
+                wall,
+                writer,
+                json: opts.json.as_deref(),
+                scene_warnings,
+            },
+        );
+    }
 
     // The network.
     let quantum = opts.quantum.unwrap_or(SimConfig::default().quantum);
@@ -820,7 +990,6 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
             .with_quantum(quantum)
             .without_link_events(),
     );
-    let tiles = Tiles::for_network(topology.node_count() as u32, root as u32);
     for cfg in &configs {
         firmware.add_node(&mut net, *cfg, tiles);
     }
@@ -837,12 +1006,14 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
         root,
         card: (card_at.node, card_at.port.number()),
         scalar: <F::Wire as Scalar>::NAME.to_string(),
+        backend: Backend::Timed.name().to_string(),
         quantum,
         seed: opts.seed,
         width,
         height,
         pixels: format.to_string(),
         frames,
+        epsilon: opts.epsilon,
         printer_port_bytes_per_second: opts.printer_rate,
         cycles_per_second: c40_sim::time::CYCLES_PER_SECOND,
         link_word_cycles: timing.word_cycles,
@@ -949,6 +1120,113 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
     } else {
         Err(RunError::Failed(Box::new(summary)))
     }
+}
+
+/// What a functional run needs from [`run_with`]'s set-up.
+struct FunctionalSetup<'a> {
+    configs: &'a [NetConfig],
+    tiles: Tiles,
+    topology: &'a Topology,
+    card: Card<PcProgram>,
+    info: RunInfo,
+    wall: Instant,
+    writer: Option<FrameWriter>,
+    json: Option<&'a Path>,
+    scene_warnings: Vec<String>,
+}
+
+/// The run on the functional backend: the same nodes, links and card with no time. The
+/// report has the frames the PC received and the wall time; its cycles and emulated
+/// times are zero and `run.backend` says `functional`.
+fn run_functional<F: Firmware>(
+    firmware: &F,
+    s: FunctionalSetup<'_>,
+) -> Result<RunSummary, RunError> {
+    let card_at = s.topology.printer_port();
+    let mut net = FunctionalNetwork::new();
+    for cfg in s.configs {
+        firmware.add_functional_node(&mut net, *cfg, s.tiles)?;
+    }
+    net.wire(s.topology)
+        .map_err(|e| RunError::Setup(e.to_string()))?;
+    net.attach_device(card_at.node, card_at.port.number(), Box::new(s.card))
+        .map_err(|e| RunError::Setup(e.to_string()))?;
+    let mut outcome = net.run();
+    let mut pc_results = PcResults::default();
+    let mut card_stats = card_stats_untimed(Default::default());
+    for d in outcome.devices.iter_mut() {
+        if let Some(c) = d.as_any().downcast_mut::<Card<PcProgram>>() {
+            pc_results = c.pc_mut().take_results();
+            card_stats = card_stats_untimed(c.stats());
+        }
+    }
+    let written = s.writer.map(FrameWriter::finish).unwrap_or_default();
+    let wall_seconds = s.wall.elapsed().as_secs_f64();
+    if let Some(e) = &written.error {
+        pc_results.warnings.push(format!("writing frames: {e}"));
+    }
+    let finished = outcome.result.is_ok();
+    let nodes = vec![
+        NodeEnd {
+            finished,
+            ..NodeEnd::default()
+        };
+        s.topology.node_count()
+    ];
+    let frames_kept = std::mem::take(&mut pc_results.frames);
+    let error = outcome.result.as_ref().err().map(|e| e.to_string());
+    let (reserved_root, reserved_worker) = firmware.reserved_words();
+    let sink = ReportSink::new();
+    let mut rep = Report::build(ReportInputs {
+        info: s.info,
+        sink: &sink,
+        nodes,
+        local_words: MemoryMap::PPDS.local_sram_words,
+        reserved: (reserved_root, reserved_worker),
+        pc: &pc_results,
+        card: card_stats,
+        error,
+        host: HostFigures {
+            wall_seconds,
+            frames_written: written
+                .paths
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect(),
+            ..HostFigures::default()
+        },
+    });
+    // No time: the PC's frame timings count the card's own clock, not the board's.
+    rep.host.emulated_seconds = 0.0;
+    rep.host.real_time_factor = 0.0;
+    rep.host.peak_rss_kib = report::peak_rss_kib();
+    if let Some(path) = s.json {
+        std::fs::write(path, rep.to_json() + "\n").map_err(|e| {
+            RunError::Io(format!("{}: cannot write the report: {e}", path.display()))
+        })?;
+    }
+    let ok = rep.outcome.ok && pc_results.stop_sent;
+    let summary = RunSummary {
+        report: rep,
+        frames: frames_kept,
+        written,
+        scene_warnings: s.scene_warnings,
+    };
+    if ok {
+        Ok(summary)
+    } else {
+        Err(RunError::Failed(Box::new(summary)))
+    }
+}
+
+/// The card's counts without its clock: bytes and runs stay, cycles go (a functional
+/// run's card runs on its own clock, which measures nothing about the board).
+fn card_stats_untimed(mut c: crate::pc::card::CardStats) -> crate::pc::card::CardStats {
+    c.busy_cycles = 0;
+    c.stall_cycles = 0;
+    c.first_byte = None;
+    c.last_byte = 0;
+    c
 }
 
 /// The frames of a summary as images (a convenience for tests).

@@ -40,6 +40,9 @@ pub struct RunInfo {
     pub card: (usize, u8),
     /// Scalar format of the firmware (`c40`, `f32`, `f64`).
     pub scalar: String,
+    /// `timed` (the emulator) or `functional` (untimed: every cycle and emulated time in
+    /// the report is 0).
+    pub backend: String,
     /// The scheduler's quantum, cycles.
     pub quantum: Cycle,
     /// The seed.
@@ -52,6 +55,8 @@ pub struct RunInfo {
     pub pixels: String,
     /// Frames asked for.
     pub frames: u32,
+    /// The self-intersection epsilon sent in START, scene units.
+    pub epsilon: f64,
     /// The printer-port rate, bytes per second.
     pub printer_port_bytes_per_second: u64,
     /// H1 cycles per emulated second.
