@@ -9,4 +9,5 @@ pub mod report;
 pub mod run;
 pub mod scene;
 pub mod spd;
+pub mod sweep;
 pub mod trace;

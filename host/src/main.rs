@@ -35,6 +35,8 @@ enum Command {
     Run(RunArgs),
     /// Inspect and export a recorded trace (VCD, Perfetto, summary, message list).
     Trace(TraceArgs),
+    /// Run a sweep of configurations from a sweep file (TOML), one result file per run.
+    Sweep(ppds_host::sweep::cli::SweepArgs),
 }
 
 /// The firmware's arithmetic.
@@ -458,6 +460,7 @@ fn main() -> ExitCode {
     match &cli.command {
         Command::Run(a) => run_command(a),
         Command::Trace(a) => trace_command(a),
+        Command::Sweep(a) => ppds_host::sweep::cli::command(a),
     }
 }
 
