@@ -245,8 +245,9 @@ impl World {
             return;
         };
         let (link, end) = (self.devices[d].link, self.devices[d].end);
-        // The device acts at `now`: everything before it must be processed first.
-        self.settle_link(link, None);
+        // The device acts at `now`: everything before it must be processed first, and
+        // nothing from `now` on (its own actions come at `now`).
+        self.settle_link_for(link, None, Some((d, now)));
         let next = {
             let mut port = DevicePort {
                 inner: PortInner::Timed {

@@ -112,6 +112,12 @@ impl World {
         match at {
             Attach::Absent => NEVER,
             Attach::Node { node, .. } => match self.slots.get(node).map(|s| &s.status) {
+                // A suspended node's DMA coprocessor may act before its CPU's clock: it
+                // acts at a DmaStep event or right after a link change, neither earlier
+                // than the rest of the machine's next activity.
+                Some(Status::Runnable) if self.slots[node].dma.active => {
+                    self.slots[node].time.min(self.activity_min(observer))
+                }
                 Some(Status::Runnable) | Some(Status::Running) => self.slots[node].time,
                 Some(Status::Waiting(_)) => self.activity_min(observer),
                 Some(Status::Finished) | Some(Status::Stopped) | None => NEVER,
@@ -124,6 +130,17 @@ impl World {
     /// running node at clock `t`) is one of them or not. Then wakes whoever waits on it
     /// and re-schedules its next step.
     pub(crate) fn settle_link(&mut self, l: usize, observer: Option<(NodeId, Cycle)>) {
+        self.settle_link_for(l, observer, None)
+    }
+
+    /// [`settle_link`](Self::settle_link), with the device at `device` (an end of `l`)
+    /// about to act at the given cycle: the link must not be processed past it.
+    pub(crate) fn settle_link_for(
+        &mut self,
+        l: usize,
+        observer: Option<(NodeId, Cycle)>,
+        device: Option<(usize, Cycle)>,
+    ) {
         let slot = &self.links[l];
         let obs = observer.map(|(n, _)| n);
         let mut limit = NEVER;
@@ -132,18 +149,17 @@ impl World {
         // after (its wake-up comes before the link's next cycle).
         let mut waiting_ends = Vec::new();
         for (i, at) in slot.ends.iter().enumerate() {
-            let h = match (*at, observer) {
-                (Attach::Node { node, .. }, Some((n, t))) if node == n => t,
+            let h = match (*at, observer, device) {
+                (Attach::Node { node, .. }, Some((n, t)), _) if node == n => t,
+                (Attach::Device(d), _, Some((dd, t))) if d == dd => t,
                 _ => self.participant_horizon(*at, obs),
             };
             limit = limit.min(h);
             let waiting = match at {
-                Attach::Node { node, .. } => {
-                    matches!(
-                        self.slots.get(*node).map(|s| &s.status),
-                        Some(Status::Waiting(_))
-                    )
-                }
+                Attach::Node { node, port } => self.slots.get(*node).is_some_and(|s| {
+                    matches!(s.status, Status::Waiting(_))
+                        || (s.dma.on_input | s.dma.on_output) & (1 << port) != 0
+                }),
                 Attach::Device(_) => true,
                 Attach::Absent => false,
             };
@@ -179,8 +195,38 @@ impl World {
         self.after_link_change(l);
     }
 
-    /// When the node waiting at `end` of link `l` will be woken by what the link knows.
+    /// When the participant at `end` of link `l` (a waiting CPU, a stalled DMA channel,
+    /// a device) will act because of what the link knows.
     fn wake_time(&self, l: usize, end: End) -> Option<Cycle> {
+        let cpu = self.cpu_wake_time(l, end);
+        match (cpu, self.dma_wake_time(l, end)) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    /// When the stalled DMA channels of the node at `end` of link `l` can go on.
+    fn dma_wake_time(&self, l: usize, end: End) -> Option<Cycle> {
+        let Attach::Node { node, port } = self.links[l].ends[end.index()] else {
+            return None;
+        };
+        let d = self.slots.get(node)?.dma;
+        let bit = 1u8 << port;
+        let link = &self.links[l].link;
+        let mut at: Option<Cycle> = None;
+        if d.on_input & bit != 0 {
+            at = link.input_ready_at(end);
+        }
+        if d.on_output & bit != 0 {
+            if let Some(t) = link.output_room_at(end) {
+                at = Some(at.map_or(t, |a| a.min(t)));
+            }
+        }
+        at
+    }
+
+    /// When the node waiting at `end` of link `l` will be woken by what the link knows.
+    fn cpu_wake_time(&self, l: usize, end: End) -> Option<Cycle> {
         if let Attach::Device(d) = self.links[l].ends[end.index()] {
             let next = self.devices[d].next;
             let link = &self.links[l].link;
@@ -245,7 +291,12 @@ impl World {
             }
         }
         for end in [End::A, End::B] {
-            if let Some(at) = self.wake_time(l, end) {
+            if let Some(at) = self.dma_wake_time(l, end) {
+                if let Attach::Node { node, .. } = self.links[l].ends[end.index()] {
+                    self.schedule_dma(node, at);
+                }
+            }
+            if let Some(at) = self.cpu_wake_time(l, end) {
                 if let Attach::Node { node, .. } = self.links[l].ends[end.index()] {
                     if let Status::Waiting(w) = &mut self.slots[node].status {
                         if at < w.queued {
@@ -343,6 +394,13 @@ impl World {
             action,
         });
         self.after_link_change(l);
+    }
+
+    /// The earliest cycle at which a node's port can act without arriving late (see
+    /// [`WordLink::earliest_action`]).
+    pub(crate) fn port_earliest_action(&mut self, node: NodeId, port: u8) -> Cycle {
+        let (l, end) = self.port_link(node, port);
+        self.links[l].link.earliest_action(end)
     }
 
     /// When a waiting node's port condition will hold, as far as is known now.

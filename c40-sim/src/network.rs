@@ -272,6 +272,7 @@ impl Network {
         self.world.borrow_mut().slots.push(Slot {
             time: 0,
             status: Status::Runnable,
+            dma: Default::default(),
         });
         let world = self.world.clone();
         // The closure is moved onto the coroutine stack, which takes at most 1 KB: box the core.
@@ -334,23 +335,66 @@ impl Network {
                 (w.next_runnable(), w.events.peek_time())
             };
             match next {
-                Some((_, t)) if ev_time <= t => self.process_event(),
-                None if ev_time != NEVER => self.process_event(),
+                Some((_, t)) if ev_time <= t => self.process_event()?,
+                None if ev_time != NEVER => self.process_event()?,
                 Some((node, _)) => self.resume(node)?,
                 None => return self.finished_or_deadlock(),
             }
         }
     }
 
-    fn process_event(&mut self) {
+    fn process_event(&mut self) -> Result<(), SimError> {
         let mut w = self.world.borrow_mut();
         let Some((time, ev)) = w.events.pop() else {
-            return;
+            return Ok(());
         };
         match ev {
             Event::Wake { node, token } => w.wake(node, token, time),
             Event::LinkStep { link } => w.link_step(link, time),
             Event::DeviceRun { device, token } => w.run_device(device, token, time),
+            Event::DmaStep { node, token } => {
+                if !w.take_dma_step(node, token) {
+                    return Ok(());
+                }
+                drop(w);
+                return self.serve_dma(node, time);
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs node `node`'s DMA coprocessor up to `until` on its (suspended) coroutine.
+    fn serve_dma(&mut self, node: NodeId, until: Cycle) -> Result<(), SimError> {
+        let Some(co) = self.coroutines[node].as_mut() else {
+            return Ok(());
+        };
+        if !co.started() || co.done() {
+            return Ok(());
+        }
+        let r = catch_unwind(AssertUnwindSafe(|| co.resume(Resume::Dma { until })));
+        match r {
+            Ok(CoroutineResult::Yield(Yield::Served)) => Ok(()),
+            Ok(CoroutineResult::Yield(Yield::Stop(err))) => Err(*err),
+            Ok(CoroutineResult::Yield(other)) => Err(SimError::Config(format!(
+                "internal: node {node}'s coroutine answered a DMA step with {other:?}"
+            ))),
+            Ok(CoroutineResult::Return(core)) => {
+                let mut w = self.world.borrow_mut();
+                let t = w.slots[node].time;
+                w.final_cores_push(node, *core, t);
+                self.coroutines[node] = None;
+                Ok(())
+            }
+            Err(payload) => {
+                self.coroutines[node] = None;
+                let mut w = self.world.borrow_mut();
+                w.slots[node].status = Status::Stopped;
+                Err(SimError::FirmwarePanic {
+                    node,
+                    time: until,
+                    message: panic_message(&payload),
+                })
+            }
         }
     }
 
@@ -360,6 +404,9 @@ impl Network {
             let now = w.slots[node].time;
             let limit = w.horizon_for(node).saturating_add(w.cfg.quantum);
             w.slots[node].status = Status::Running;
+            // While the CPU runs, it drives its DMA coprocessor itself.
+            w.slots[node].dma.on_input = 0;
+            w.slots[node].dma.on_output = 0;
             let others = w
                 .slots
                 .iter()
@@ -382,9 +429,9 @@ impl Network {
         let r = catch_unwind(AssertUnwindSafe(|| co.resume(Resume::Go { now, limit })));
         self.world.borrow_mut().running_others = None;
         match r {
-            Ok(CoroutineResult::Yield(Yield::Sync)) | Ok(CoroutineResult::Yield(Yield::Wait)) => {
-                Ok(())
-            }
+            Ok(CoroutineResult::Yield(Yield::Sync))
+            | Ok(CoroutineResult::Yield(Yield::Wait))
+            | Ok(CoroutineResult::Yield(Yield::Served)) => Ok(()),
             Ok(CoroutineResult::Yield(Yield::Stop(err))) => Err(*err),
             Ok(CoroutineResult::Return(core)) => {
                 let mut w = self.world.borrow_mut();

@@ -156,6 +156,29 @@ pub(crate) struct Slot {
     /// The node's clock as last published (exact while not running).
     pub time: Cycle,
     pub status: Status,
+    /// The node's DMA coprocessor as the scheduler sees it while the CPU is not running.
+    pub dma: DmaSlot,
+}
+
+/// A node's DMA coprocessor between CPU runs.
+///
+/// The coprocessor is a bus master of its own: while its CPU is suspended (ahead of the
+/// rest of the machine by up to the quantum, or waiting), a running channel goes on at
+/// its own times, served by [`Event::DmaStep`] events. So a transfer stalled on a FIFO
+/// resumes at the cycle the FIFO changes, not when its CPU next syncs, and the quantum
+/// does not slow a flow-controlled pipeline down (`docs/execution-model.md`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct DmaSlot {
+    /// A channel is running (it may act on its ports before the CPU's clock).
+    pub active: bool,
+    /// Ports whose input FIFO a stalled channel waits on (bit n = port n).
+    pub on_input: u8,
+    /// Ports whose output FIFO a stalled channel waits for room in.
+    pub on_output: u8,
+    /// Time of the pending DmaStep, or NEVER.
+    pub queued: Cycle,
+    /// Identifies the current DmaStep (older ones are stale).
+    pub token: u64,
 }
 
 /// Something that happens at a time, independently of any node's code.
@@ -167,6 +190,8 @@ pub(crate) enum Event {
     LinkStep { link: usize },
     /// Run a device if its schedule still has this token.
     DeviceRun { device: usize, token: u64 },
+    /// Run a node's DMA coprocessor up to this time while its CPU is suspended.
+    DmaStep { node: NodeId, token: u64 },
 }
 
 /// The event queue, ordered by (time, insertion sequence): simultaneous events run in
@@ -362,6 +387,64 @@ impl World {
                 self.log(LogEntry::Wake { node, time: t });
             }
         }
+    }
+}
+
+impl Default for DmaSlot {
+    fn default() -> Self {
+        DmaSlot {
+            active: false,
+            on_input: 0,
+            on_output: 0,
+            queued: NEVER,
+            token: 0,
+        }
+    }
+}
+
+impl World {
+    /// Publishes node `node`'s DMA state: whether it runs, the ports its stalled
+    /// channels wait on, and its next action if known (`next`, NEVER if it waits for a
+    /// FIFO change), as a DmaStep event.
+    pub fn publish_dma(&mut self, node: NodeId, active: bool, ports: (u8, u8), next: Cycle) {
+        let slot = &mut self.slots[node].dma;
+        slot.active = active;
+        (slot.on_input, slot.on_output) = if active { ports } else { (0, 0) };
+        if !active {
+            slot.queued = NEVER;
+            return;
+        }
+        self.schedule_dma(node, next);
+    }
+
+    /// Queues a DmaStep for `node` at `at` unless one at or before `at` is pending.
+    pub fn schedule_dma(&mut self, node: NodeId, at: Cycle) {
+        if at == NEVER {
+            return;
+        }
+        let queued = self.slots[node].dma.queued;
+        if queued != NEVER && queued <= at {
+            return;
+        }
+        self.next_token += 1;
+        let token = self.next_token;
+        let slot = &mut self.slots[node].dma;
+        slot.queued = at;
+        slot.token = token;
+        self.events.push(at, Event::DmaStep { node, token });
+    }
+
+    /// A DmaStep event is current (its token matches): mark it taken.
+    pub fn take_dma_step(&mut self, node: NodeId, token: u64) -> bool {
+        let slot = &mut self.slots[node].dma;
+        if slot.token != token || slot.queued == NEVER {
+            return false;
+        }
+        slot.queued = NEVER;
+        matches!(
+            self.slots[node].status,
+            Status::Runnable | Status::Waiting(_)
+        )
     }
 }
 

@@ -59,11 +59,19 @@ fn the_app_note_autoinit_over_port_0_fills_ram_block_0() {
     for i in 0..0x20u32 {
         assert_eq!(rx.peek(RAM0_BASE + i), Some(0x5A00 + i), "word {i}");
     }
-    assert_eq!(rx.peek(RAM0_BASE + 0x20), Some(0), "nothing past the 0x20 words");
+    assert_eq!(
+        rx.peek(RAM0_BASE + 0x20),
+        Some(0),
+        "nothing past the 0x20 words"
+    );
     let control = rx.peek(DONE + 1).unwrap();
     // Transfer mode 01 stops the channel with START = 10; TCC raised TCINT (cleared by
     // this very read, which returns it set); STATUS shows the halt.
-    assert_eq!(ctrl::get(control, ctrl::START), ctrl::start::HALT_TRANSFER, "{control:#x}");
+    assert_eq!(
+        ctrl::get(control, ctrl::START),
+        ctrl::start::HALT_TRANSFER,
+        "{control:#x}"
+    );
     assert!(control & ctrl::TCINT != 0, "{control:#x}");
     assert_eq!(ctrl::get(control, ctrl::STATUS), ctrl::start::HALT_TRANSFER);
     let done = rx.peek(DONE).unwrap() as u64;
@@ -76,8 +84,18 @@ fn the_app_note_autoinit_over_port_0_fills_ram_block_0() {
         })
         .max()
         .unwrap();
-    assert_eq!(out.links[0].events.iter().filter(|e| matches!(e, LinkEvent::Word(_))).count(), 39);
-    assert!(done > last_word, "DMAINT0 at {done}, after the last word at {last_word}");
+    assert_eq!(
+        out.links[0]
+            .events
+            .iter()
+            .filter(|e| matches!(e, LinkEvent::Word(_)))
+            .count(),
+        39
+    );
+    assert!(
+        done > last_word,
+        "DMAINT0 at {done}, after the last word at {last_word}"
+    );
 }
 
 /// Sends `n` words from memory with DMA channel `ch` in split mode on `port`, while the
@@ -158,7 +176,10 @@ fn a_dma_transfer_overlaps_computing() {
         let out = net.run();
         out.result.unwrap();
         for i in 0..n {
-            assert_eq!(out.nodes[1].core.memory.peek(LOCAL_SRAM_BASE + 0x2000 + i), Some(0xC000 + i));
+            assert_eq!(
+                out.nodes[1].core.memory.peek(LOCAL_SRAM_BASE + 0x2000 + i),
+                Some(0xC000 + i)
+            );
         }
         out.nodes.iter().map(|x| x.time).max().unwrap()
     };
@@ -172,8 +193,14 @@ fn a_dma_transfer_overlaps_computing() {
     let link = 5 * n as u64;
     let compute_cycles = 3 * compute as u64;
     assert!(with_cpu >= link + compute_cycles, "CPU-driven: {with_cpu}");
-    assert!(with_dma <= n as u64 + compute_cycles.max(link) + 50, "DMA {with_dma} should overlap (CPU-driven {with_cpu})");
-    assert!(with_dma >= link, "DMA {with_dma} cannot beat the link time {link}");
+    assert!(
+        with_dma <= n as u64 + compute_cycles.max(link) + 50,
+        "DMA {with_dma} should overlap (CPU-driven {with_cpu})"
+    );
+    assert!(
+        with_dma >= link,
+        "DMA {with_dma} cannot beat the link time {link}"
+    );
 }
 
 #[test]
@@ -190,8 +217,15 @@ fn an_undocumented_die_encoding_is_refused() {
         m.charge(Overhead::Call);
     });
     match net.run().result.unwrap_err() {
-        SimError::Fault { node: 0, fault: Fault::Unsupported { what }, .. } => {
-            assert!(what.contains("channel 2") && what.contains("encoding 2"), "{what}")
+        SimError::Fault {
+            node: 0,
+            fault: Fault::Unsupported { what },
+            ..
+        } => {
+            assert!(
+                what.contains("channel 2") && what.contains("encoding 2"),
+                "{what}"
+            )
         }
         other => panic!("{other}"),
     }
@@ -210,7 +244,11 @@ fn a_memory_to_memory_block_copy_takes_two_accesses_a_word() {
         m.write(reg(1, DmaReg::DestinationIndex), 1);
         m.write(reg(1, DmaReg::Count), 10);
         let start = m.now();
-        let c = ctrl::set(ctrl::set(0, ctrl::TRANSFER_MODE, 0b01), ctrl::START, ctrl::start::RUN);
+        let c = ctrl::set(
+            ctrl::set(0, ctrl::TRANSFER_MODE, 0b01),
+            ctrl::START,
+            ctrl::start::RUN,
+        );
         m.write(reg(1, DmaReg::Control), c);
         m.write(LOCAL_SRAM_BASE + 0x200, start as u32);
         while ctrl::get(m.read(reg(1, DmaReg::Control)), ctrl::START) == ctrl::start::RUN {}
@@ -228,5 +266,102 @@ fn a_memory_to_memory_block_copy_takes_two_accesses_a_word() {
     // The control write (1 cycle + 1 peripheral wait) takes effect at start + 2; then 10
     // transfers of a 1-cycle read and a 1-cycle write, the last write at start + 21. The
     // CPU's poll that sees the channel stopped ends a few cycles later.
-    assert!(end >= start + 21 && end <= start + 30, "start {start} end {end}");
+    assert!(
+        end >= start + 21 && end <= start + 30,
+        "start {start} end {end}"
+    );
+}
+
+/// A slow reader on a comm port, like the PC's printer-port card: one word every
+/// `period` cycles.
+struct SlowReader {
+    period: u64,
+    got: Vec<(u64, u32)>,
+}
+
+impl c40_sim::device::Device for SlowReader {
+    fn run(&mut self, port: &mut c40_sim::device::DevicePort<'_>) -> c40_sim::device::Next {
+        let now = port.now();
+        if let Some(w) = port.read() {
+            self.got.push((now, w));
+            return c40_sim::device::Next::at(now + self.period);
+        }
+        c40_sim::device::Next::on_input()
+    }
+    fn as_any(&mut self) -> &mut dyn std::any::Any {
+        self
+    }
+}
+
+/// The printer-port pipeline in small: node 0 computes while its DMA sends a block to
+/// node 1, whose DMA forwards the words (input FIFO → output FIFO) to a slow device.
+/// Every FIFO in the chain is full most of the time, so each word moves only when the
+/// device takes one. The coprocessors run at their own times while their CPUs run ahead
+/// by the quantum (`sched::DmaSlot`), so the word times are the same at every quantum,
+/// and no action reaches a link late.
+#[test]
+fn a_flow_controlled_dma_pipeline_has_the_same_timing_at_every_quantum() {
+    let words = 60u32;
+    let run = |q: u64| {
+        let mut net = Network::new(SimConfig::default().with_quantum(q));
+        net.add_node_with(core(), move |m| {
+            dma_send(m, 0, words, 40_000);
+        });
+        net.add_node_with(core(), move |m| {
+            // Channel 0, unified: input FIFO of port 3 → output FIFO of port 4.
+            m.write(reg(0, DmaReg::Source), input_fifo(3));
+            m.write(reg(0, DmaReg::SourceIndex), 0);
+            m.write(reg(0, DmaReg::Destination), output_fifo(4));
+            m.write(reg(0, DmaReg::DestinationIndex), 0);
+            m.write(reg(0, DmaReg::Count), words);
+            let c = ctrl::set(
+                ctrl::set(0, ctrl::TRANSFER_MODE, 0b01),
+                ctrl::START,
+                ctrl::start::RUN,
+            );
+            m.write(reg(0, DmaReg::Control), c);
+            // The CPU computes meanwhile, then waits for the channel to finish.
+            for _ in 0..5_000 {
+                m.charge(Overhead::Bookkeeping);
+            }
+            while ctrl::get(m.read(reg(0, DmaReg::Control)), ctrl::START) == ctrl::start::RUN {
+                m.charge(Overhead::Branch);
+            }
+        });
+        net.connect((0, 0), (1, 3), LinkTiming::default()).unwrap();
+        net.attach_device(
+            1,
+            4,
+            Box::new(SlowReader {
+                period: 600,
+                got: vec![],
+            }),
+        )
+        .unwrap();
+        let mut out = net.run();
+        out.result.unwrap();
+        for l in &out.links {
+            assert_eq!(
+                l.late_actions, 0,
+                "quantum {q}: late actions on {:?}",
+                l.ends
+            );
+        }
+        let dev = out.devices[0]
+            .as_any()
+            .downcast_mut::<SlowReader>()
+            .unwrap();
+        std::mem::take(&mut dev.got)
+    };
+    let reference = run(5);
+    assert_eq!(reference.len(), words as usize);
+    assert_eq!(reference[0].1, 0xC000);
+    // The device paces the chain: one word every 600 cycles once it is full.
+    assert!(reference
+        .windows(2)
+        .skip(20)
+        .all(|w| w[1].0 - w[0].0 == 600));
+    for q in [20, 500, 5_000, 100_000] {
+        assert_eq!(run(q), reference, "quantum {q}");
+    }
 }

@@ -108,6 +108,15 @@ impl WordLink {
         self.late
     }
 
+    /// The earliest cycle at which `end` can submit its next action without breaking the
+    /// link's order: the frontier, or its last pending action's cycle if later.
+    pub fn earliest_action(&self, end: End) -> Cycle {
+        let s = &self.ends[end.index()];
+        s.pending
+            .back()
+            .map_or(self.frontier, |&(t, _)| t.max(self.frontier))
+    }
+
     /// Submits an end's action at cycle `t`. Actions of one end must come in
     /// non-decreasing cycle order.
     pub fn submit(&mut self, end: End, t: Cycle, action: Action) {

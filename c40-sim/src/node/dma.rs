@@ -317,6 +317,14 @@ impl Dma {
         } else {
             self.ch[n].primary
         };
+        // A stalled half retries only once its FIFO is known to be ready: a retry at an
+        // older cycle would see the link's present state and act in its past.
+        if let (Some((input, p)), false) = (h.stalled, h.phase == Phase::Stopped) {
+            match bus.ready_at(p, input) {
+                Some(r) if r <= t => {}
+                _ => return Ok(None),
+            }
+        }
         let mode = field(
             control,
             if aux {

@@ -32,6 +32,8 @@ use std::rc::Rc;
 pub(crate) enum Resume {
     /// Run from `now` until the clock passes `limit`.
     Go { now: Cycle, limit: Cycle },
+    /// Run only the DMA coprocessor, up to `until`, and stay suspended.
+    Dma { until: Cycle },
     /// The run is over: hand the core back and unwind.
     Shutdown,
 }
@@ -45,6 +47,8 @@ pub(crate) enum Yield {
     Wait,
     /// It stopped on an error.
     Stop(Box<SimError>),
+    /// It ran its DMA coprocessor as asked and is suspended as before.
+    Served,
 }
 
 /// The payload of the unwinding that ends a suspended node's coroutine at shutdown. It is
@@ -129,7 +133,7 @@ impl<'y> SimMachine<'y> {
                 m.limit = limit;
                 m.exact_until = limit.saturating_sub(quantum);
             }
-            Resume::Shutdown => m.shutdown(),
+            Resume::Shutdown | Resume::Dma { .. } => m.shutdown(),
         }
         m
     }
@@ -169,6 +173,7 @@ impl<'y> SimMachine<'y> {
         let mut w = self.world.borrow_mut();
         w.slots[self.id].time = self.now;
         w.slots[self.id].status = Status::Finished;
+        w.publish_dma(self.id, false, (0, 0), crate::time::NEVER);
         w.trace(TraceEvent::Finished {
             node: self.id,
             cycle: self.now,
@@ -411,8 +416,79 @@ impl<'y> SimMachine<'y> {
             });
         }
         self.core.stats.suspensions += 1;
-        let r = self.yielder.suspend(Yield::Sync);
+        let r = self.yield_to_scheduler(Yield::Sync);
         self.resumed(r);
+    }
+
+    /// Gives control to the scheduler; serves DMA steps until it resumes the CPU.
+    fn yield_to_scheduler(&mut self, y: Yield) -> Resume {
+        self.publish_dma();
+        let mut r = self.yielder.suspend(y);
+        while let Resume::Dma { until } = r {
+            self.serve_dma(until);
+            r = self.yielder.suspend(Yield::Served);
+        }
+        r
+    }
+
+    /// Tells the scheduler what the DMA coprocessor will do while the CPU is suspended.
+    fn publish_dma(&mut self) {
+        let active = self.core.dma.active();
+        let (next, ports) = if active {
+            let peripheral_wait = self.core.memory.map().peripheral_wait as Cycle;
+            let mut bus = NodeBus {
+                id: self.id,
+                memory: &mut self.core.memory,
+                world: &self.world,
+                peripheral_wait,
+            };
+            (
+                self.core.dma.next_action(&mut bus),
+                self.core.dma.stalled_ports(),
+            )
+        } else {
+            (crate::time::NEVER, (0, 0))
+        };
+        self.world
+            .borrow_mut()
+            .publish_dma(self.id, active, ports, next);
+    }
+
+    /// A DmaStep: runs the coprocessor up to `until` at its own times while the CPU
+    /// stays where it is (ahead, or waiting). DMAINT flags are latched; a CPU in IDLE
+    /// whose interrupt became pending is woken at `until`.
+    fn serve_dma(&mut self, until: Cycle) {
+        if self.core.dma.active() {
+            let die = self.core.regs.die;
+            let peripheral_wait = self.core.memory.map().peripheral_wait as Cycle;
+            let mut bus = NodeBus {
+                id: self.id,
+                memory: &mut self.core.memory,
+                world: &self.world,
+                peripheral_wait,
+            };
+            let r = self.core.dma.advance(until, die, &mut bus);
+            self.dma_notes();
+            if let Err(fault) = r {
+                self.fault_here(fault);
+            }
+        }
+        self.publish_dma();
+        let wake = {
+            let w = self.world.borrow();
+            match &w.slots[self.id].status {
+                Status::Waiting(wait)
+                    if matches!(wait.reason, WaitCause::Idle { .. })
+                        && self.core.pending_latched().is_some() =>
+                {
+                    Some(wait.token)
+                }
+                _ => None,
+            }
+        };
+        if let Some(token) = wake {
+            self.world.borrow_mut().wake(self.id, token, until);
+        }
     }
 
     fn resumed(&mut self, r: Resume) {
@@ -428,7 +504,7 @@ impl<'y> SimMachine<'y> {
                 // Other nodes ran: what the ports show may have changed.
                 self.next_sync = 0;
             }
-            Resume::Shutdown => self.shutdown(),
+            Resume::Shutdown | Resume::Dma { .. } => self.shutdown(),
         }
     }
 
@@ -467,7 +543,7 @@ impl<'y> SimMachine<'y> {
             });
         }
         self.core.stats.suspensions += 1;
-        let r = self.yielder.suspend(Yield::Wait);
+        let r = self.yield_to_scheduler(Yield::Wait);
         self.resumed(r);
         let (node, until) = (self.id, self.now);
         self.world.borrow_mut().trace(TraceEvent::Wait {
@@ -485,10 +561,8 @@ impl<'y> SimMachine<'y> {
             w.slots[self.id].time = self.now;
             w.slots[self.id].status = Status::Stopped;
         }
-        let r = self.yielder.suspend(Yield::Stop(Box::new(err)));
-        match r {
-            Resume::Shutdown | Resume::Go { .. } => self.shutdown(),
-        }
+        let _ = self.yielder.suspend(Yield::Stop(Box::new(err)));
+        self.shutdown()
     }
 
     fn fault_here(&mut self, fault: Fault) -> ! {
@@ -746,17 +820,9 @@ impl<'y> SimMachine<'y> {
                 return v;
             }
             let deadline = self.world.borrow_mut().port_ready_at(self.id, port, true);
-            let deadline = self
-                .with_dma_deadline(deadline.unwrap_or(crate::time::NEVER))
-                .max(self.now);
-            let (dma_in, dma_out) = self.core.dma.stalled_ports();
-            self.wait(
-                deadline,
-                WaitCause::Input(port),
-                (1 << port) | dma_in,
-                dma_out,
-                0,
-            );
+            let deadline = deadline.unwrap_or(crate::time::NEVER).max(self.now);
+            // The DMA coprocessor goes on by itself meanwhile (DmaStep events).
+            self.wait(deadline, WaitCause::Input(port), 1 << port, 0, 0);
         }
     }
 
@@ -773,26 +839,8 @@ impl<'y> SimMachine<'y> {
                 return;
             }
             let deadline = self.world.borrow_mut().port_ready_at(self.id, port, false);
-            let deadline = self
-                .with_dma_deadline(deadline.unwrap_or(crate::time::NEVER))
-                .max(self.now);
-            let (dma_in, dma_out) = self.core.dma.stalled_ports();
-            self.wait(
-                deadline,
-                WaitCause::Output(port),
-                dma_in,
-                (1 << port) | dma_out,
-                0,
-            );
-        }
-    }
-
-    /// A wait deadline that also wakes the node for its DMA coprocessor's next access.
-    fn with_dma_deadline(&mut self, deadline: Cycle) -> Cycle {
-        if self.core.dma.active() {
-            deadline.min(self.dma_next_action())
-        } else {
-            deadline
+            let deadline = deadline.unwrap_or(crate::time::NEVER).max(self.now);
+            self.wait(deadline, WaitCause::Output(port), 0, 1 << port, 0);
         }
     }
 
@@ -948,13 +996,11 @@ impl Machine for SimMachine<'_> {
                 self.take(irq);
                 break;
             }
-            let mut deadline = self
+            // A DMAINT wakes the node from its DmaStep (`serve_dma`).
+            let deadline = self
                 .core
                 .next_timer_interrupt()
                 .min(self.next_port_level_change());
-            if self.core.dma.active() {
-                deadline = deadline.min(self.dma_next_action());
-            }
             let (mut on_input, mut on_output, mut on_change) = (0u8, 0u8, 0u8);
             for port in 0..6u8 {
                 let bits = self.port_irq_bits(port);
@@ -968,18 +1014,11 @@ impl Machine for SimMachine<'_> {
                     on_change |= 1 << port;
                 }
             }
-            let (dma_in, dma_out) = self.core.dma.stalled_ports();
             let reason = WaitCause::Idle {
                 iie: self.core.regs.iie.0,
                 iif: self.core.regs.iif.0,
             };
-            self.wait(
-                deadline,
-                reason,
-                on_input | dma_in,
-                on_output | dma_out,
-                on_change,
-            );
+            self.wait(deadline, reason, on_input, on_output, on_change);
         }
         self.plan_sync();
         self.leave();
@@ -1060,8 +1099,13 @@ impl DmaBus for NodeBus<'_> {
             }
             Ok(Place::Peripheral { addr, .. }) => match c40::periph::commport::decode(addr) {
                 Some((p, PortReg::InputFifo)) => {
-                    let v = self.world.borrow_mut().port_try_read(self.id, p, t);
-                    Ok(v.map(|v| (v, 1 + self.peripheral_wait)))
+                    // The coprocessor may run behind its CPU's clock and behind the link
+                    // (its CPU ran ahead, or its DmaStep came after the link moved on):
+                    // it acts no earlier than the link allows, and waits until then.
+                    let mut w = self.world.borrow_mut();
+                    let at = t.max(w.port_earliest_action(self.id, p));
+                    let v = w.port_try_read(self.id, p, at);
+                    Ok(v.map(|v| (v, (at - t) + 1 + self.peripheral_wait)))
                 }
                 _ => Err(Fault::Unsupported {
                     what: format!("DMA read of peripheral register {addr:#010x}"),
@@ -1095,8 +1139,10 @@ impl DmaBus for NodeBus<'_> {
             }
             Ok(Place::Peripheral { addr, .. }) => match c40::periph::commport::decode(addr) {
                 Some((p, PortReg::OutputFifo)) => {
-                    let ok = self.world.borrow_mut().port_try_write(self.id, p, t, value);
-                    Ok(ok.then_some(1 + self.peripheral_wait))
+                    let mut w = self.world.borrow_mut();
+                    let at = t.max(w.port_earliest_action(self.id, p));
+                    let ok = w.port_try_write(self.id, p, at, value);
+                    Ok(ok.then_some((at - t) + 1 + self.peripheral_wait))
                 }
                 _ => Err(Fault::Unsupported {
                     what: format!("DMA write of peripheral register {addr:#010x}"),
@@ -1110,11 +1156,15 @@ impl DmaBus for NodeBus<'_> {
     }
 
     fn input_ready(&mut self, p: u8, t: Cycle) -> bool {
-        self.world.borrow_mut().port_view(self.id, p, t).input > 0
+        let mut w = self.world.borrow_mut();
+        let at = t.max(w.port_earliest_action(self.id, p));
+        w.port_view(self.id, p, at).input > 0
     }
 
     fn output_room(&mut self, p: u8, t: Cycle) -> bool {
-        self.world.borrow_mut().port_view(self.id, p, t).output < crate::commport::FIFO_WORDS
+        let mut w = self.world.borrow_mut();
+        let at = t.max(w.port_earliest_action(self.id, p));
+        w.port_view(self.id, p, at).output < crate::commport::FIFO_WORDS
     }
 
     fn ready_at(&mut self, p: u8, input: bool) -> Option<Cycle> {
