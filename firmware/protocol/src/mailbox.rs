@@ -292,6 +292,66 @@ pub fn receive<M: Machine>(
     None
 }
 
+/// [`receive`], but a message for another node that fits a free buffer of `pool` is
+/// read whole into it here and sent on from memory (store and forward); only a message
+/// too long for a buffer, or one that finds every buffer busy, is forwarded straight
+/// from the input FIFO by DMA (cut-through, as [`receive`] does).
+///
+/// **Why.** Links are half-duplex. A cut-through forward holds its input FIFO until its
+/// output can take the words, so two nodes forwarding to each other over one link, each
+/// waiting for the other's token, can wait in a circle (seen on a 3 × 2 grid when every
+/// worker sends to every other at once: FLASH, NETMAP, BV). A stored message frees its
+/// input FIFO at once and leaves from memory, so short messages never take part in such
+/// a circle. Long messages (IMAGE blocks, memory transfers) still go cut-through.
+pub fn receive_stored<M: Machine>(
+    m: &mut M,
+    net: &NetConfig,
+    mailbox: &Mailbox,
+    port: u8,
+    scratch: Addr,
+    pool: &crate::pool::Pool,
+) -> Option<Header> {
+    let h = crate::port::read_header(m, port);
+    let dest = if h.destination == crate::PC {
+        if net.me == net.root {
+            return Some(h);
+        }
+        net.root
+    } else {
+        h.destination
+    };
+    if dest == net.me {
+        return Some(h);
+    }
+    let Some(out) = net.port_to(dest) else {
+        m.fault("message for a node with no route", h.destination);
+    };
+    let fits = (h.length as u64) + HEADER_WORDS as u64 + 1 <= pool.size as u64;
+    if let Some(buf) = if fits { pool.try_take(m) } else { None } {
+        for (i, w) in h.words().into_iter().enumerate() {
+            m.write(buf + i as u32, w);
+        }
+        for i in 0..h.length {
+            let w = crate::port::in_word(m, port);
+            m.write(buf + HEADER_WORDS as u32 + i, w);
+        }
+        if !mailbox.send(m, out, buf, HEADER_WORDS as u32 + h.length, buf - 1) {
+            m.fault("forwarding queue full", out as u32);
+        }
+        return None;
+    }
+    for (i, w) in h.words().into_iter().enumerate() {
+        m.write(scratch + i as u32, w);
+    }
+    let iie = m.iie();
+    let mask = Interrupt::IcRdy(port).iie_mask().unwrap_or(0);
+    m.set_iie(Iie(iie.bits() & !mask));
+    if !mailbox.forward(m, out, scratch, port, h.length) {
+        m.fault("forwarding queue full", out as u32);
+    }
+    None
+}
+
 /// Waits in IDLE until `cond` holds. The condition is checked with interrupts off, and
 /// IDLE turns them on as it starts waiting, so a wake-up cannot slip in between the
 /// check and the wait (the C40's IDLE sets GIE and waits in one instruction).

@@ -56,6 +56,22 @@ impl Pool {
         got
     }
 
+    /// A free buffer (its done word cleared), if there is one now: never waits (for
+    /// interrupt routines). Returns the address of its first message word.
+    pub fn try_take<M: Machine>(&self, m: &mut M) -> Option<Addr> {
+        m.critical(|m| {
+            for i in 0..self.count {
+                m.charge(Overhead::LoopIteration);
+                let b = self.base + i * self.size;
+                if m.read(b) == 1 {
+                    m.write(b, 0);
+                    return Some(b + 1);
+                }
+            }
+            None
+        })
+    }
+
     /// Sends a message to node `dest` (or the PC) whose payload words come from
     /// `payload(i)`. The payload must fit the buffer.
     pub fn send<M: Machine>(

@@ -421,7 +421,12 @@ impl<S: Scalar> Root<S> {
             relieve(m, &net);
             m.read(G_FLAGS) & FLAG_STOP != 0
         });
-        for worker in net.workers() {
+        // A worker that has its STOP returns and forwards nothing more, so a STOP that
+        // has to pass through it must be sent first: highest ids first, which sends the
+        // farther nodes' STOPs first on the networks whose shortest routes from the root
+        // pass through lower ids only (the PPDS, grids with the root in the corner,
+        // lines). Other networks could strand a STOP (docs/coherence.md).
+        for worker in net.workers().collect::<ArrayIds>().rev() {
             SMALL.send(m, &net, &mb, worker, MsgType::Stop, 0, |_, _| 0);
         }
         // Let every queued message leave before the program ends.
@@ -431,6 +436,34 @@ impl<S: Scalar> Root<S> {
 }
 
 use ppds_protocol::mailbox::wait_until as wait_for;
+
+/// Worker ids in an array (no allocation), to walk them backwards.
+struct ArrayIds {
+    ids: [u32; MAX_NODES],
+    n: usize,
+}
+
+impl FromIterator<u32> for ArrayIds {
+    fn from_iter<I: IntoIterator<Item = u32>>(it: I) -> Self {
+        let mut a = ArrayIds {
+            ids: [0; MAX_NODES],
+            n: 0,
+        };
+        for id in it {
+            if a.n < MAX_NODES {
+                a.ids[a.n] = id;
+                a.n += 1;
+            }
+        }
+        a
+    }
+}
+
+impl ArrayIds {
+    fn rev(&self) -> impl Iterator<Item = u32> + '_ {
+        self.ids[..self.n].iter().rev().copied()
+    }
+}
 
 fn save_net<M: Machine>(m: &mut M, net: &NetConfig) {
     m.write(CFG, net.me);
@@ -938,7 +971,8 @@ fn read_words<M: Machine>(m: &mut M, port: u8, to: Addr, n: u32) {
 fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
     let net = load_net(m);
     let mb = Mailbox::at(MAILBOX);
-    let Some(h) = mailbox::receive(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32) else {
+    let Some(h) = mailbox::receive_stored(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32, &SMALL)
+    else {
         return;
     };
     let w = S::WORDS as u32;
