@@ -283,15 +283,19 @@ pub(crate) fn next_scene<S: Scalar, M: Machine>(
         }
         let mut flags = 0;
         if now & me_bit == 0 {
-            // Present elsewhere: a neighbour took it, or another holder keeps it.
-            let elsewhere = now & (neighbours | was) & !me_bit != 0;
-            if elsewhere && remaining > 1 {
+            // `remove_obj`: only if a neighbour's space has it now (it was sent there,
+            // or that neighbour held it already). If it went further than the
+            // neighbours, no one took it: it stays here, outside this space (the
+            // nearest-neighbour assumption failed).
+            let elsewhere = now & neighbours & !me_bit != 0;
+            if !elsewhere {
+                m.annotate(note::KEPT_OUTSIDE, id);
+            } else if remaining > 1 {
                 flags |= DROP;
                 remaining -= 1;
                 m.annotate(note::OBJ_DROPPED, id);
-            } else {
-                m.annotate(note::KEPT_OUTSIDE, id);
             }
+            // (Else it is this worker's last object: kept, as the thesis keeps one.)
         }
         m.write(e + 1, flags);
     }

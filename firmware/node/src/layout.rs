@@ -73,6 +73,8 @@ pub(crate) const G_EVICTIONS: Addr = G + 36;
 pub(crate) const G_NETS_SENT: Addr = G + 37;
 /// [`G_EVICTIONS`] when the shadow cache was last cleared.
 pub(crate) const G_EVICTIONS_SEEN: Addr = G + 38;
+/// BVs received before VIEW.
+pub(crate) const G_EARLY_BV: Addr = G + 39;
 /// The scene's bounds (6 scalars, room for 2-word scalars): the workers' spaces are
 /// the root's tiles of them.
 pub(crate) const G_BOUNDS: Addr = G + 40;
@@ -164,6 +166,12 @@ impl Anim {
 pub const MEMORY_BASE: Addr = IMAGE.base + IMAGE.count * IMAGE.size;
 /// One past the last word of local SRAM.
 pub const MEMORY_END: Addr = LOCAL_SRAM_BASE + LOCAL_SRAM_WORDS;
+/// BVs that arrive before VIEW (another worker's BV can overtake the root's VIEW on a
+/// multi-hop network) wait at the top of memory, where the object list goes once VIEW
+/// has come: node, then the six extents (room for 2-word scalars).
+pub(crate) const MAX_EARLY_BV: u32 = MAX_NODES as u32;
+pub(crate) const EARLY_BV_WORDS: u32 = 13;
+pub(crate) const EARLY_BV: Addr = MEMORY_END - MAX_EARLY_BV * EARLY_BV_WORDS;
 
 const _: () = assert!(MEMORY_BASE < MEMORY_END);
 

@@ -524,7 +524,8 @@ fn read_vec<S: Scalar, M: Machine>(m: &mut M, port: u8) -> Vec3<S> {
 fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
     let net = load_net(m);
     let mb = Mailbox::at(MAILBOX);
-    let Some(h) = mailbox::receive(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32) else {
+    let Some(h) = mailbox::receive_stored(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32, &SMALL)
+    else {
         return;
     };
     let w = S::WORDS as u32;
@@ -580,6 +581,18 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             store4(m, G_LIST, list.to_words());
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_VIEW);
+            // BVs that came before VIEW (kept where the object list will go: nothing
+            // is there yet).
+            for k in 0..m.read(G_EARLY_BV) {
+                let a = EARLY_BV + k * EARLY_BV_WORDS;
+                let node = m.read(a);
+                let mut e = [[S::zero(); 2]; 3];
+                for (j, v) in e.iter_mut().flat_map(|p| p.iter_mut()).enumerate() {
+                    *v = m.load(a + 1 + j as u32 * w);
+                }
+                set_stand_in::<S, M>(m, node, &e);
+            }
+            m.write(G_EARLY_BV, 0);
         }
         Some(MsgType::NodeLight) => {
             let i = in_word(m, PORT);
@@ -653,21 +666,22 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             if node >= net.nodes || node == net.me {
                 m.fault("BV from an unknown node", node);
             }
-            let stubs = m.read(G_STUBS);
-            let mut arena = Arena::new(
-                stubs + node * ppds_raytrace::layout::obj::header(w),
-                ppds_raytrace::layout::obj::header(w),
-            );
-            match store_remote::<S, M>(m, &mut arena, node, node, &e) {
-                Ok(stand_in) => {
-                    let t = CACHE_TABLE + node * CACHE_ENTRY;
-                    m.write(t + 3, stand_in.base);
-                    m.write(t + 4, stand_in.root);
+            if m.read(G_FLAGS) & FLAG_VIEW == 0 {
+                // A BV can overtake the root's VIEW on another path (multi-hop
+                // networks): keep it until VIEW has made the stand-ins.
+                let n = m.read(G_EARLY_BV);
+                if n >= MAX_EARLY_BV {
+                    m.fault("more BVs before VIEW than the worker keeps", n);
                 }
-                Err(err) => fail(m, err),
+                let a = EARLY_BV + n * EARLY_BV_WORDS;
+                m.write(a, node);
+                for (k, v) in e.iter().flat_map(|p| p.iter()).enumerate() {
+                    m.store(a + 1 + k as u32 * w, *v);
+                }
+                m.write(G_EARLY_BV, n + 1);
+            } else {
+                set_stand_in::<S, M>(m, node, &e);
             }
-            let n = m.read(G_BV_COUNT);
-            m.write(G_BV_COUNT, n + 1);
         }
         Some(MsgType::Pack) => {
             let t = m.read(G_PACK_TAIL);
@@ -789,6 +803,26 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
         _ => m.fault("the worker received a message it does not handle", h.kind),
     }
     let _ = w;
+}
+
+/// Writes the stand-in for `node`'s space (its BV `e`) and counts the BV.
+fn set_stand_in<S: Scalar, M: Machine>(m: &mut M, node: u32, e: &[[S; 2]; 3]) {
+    let w = S::WORDS as u32;
+    let stubs = m.read(G_STUBS);
+    let mut arena = Arena::new(
+        stubs + node * ppds_raytrace::layout::obj::header(w),
+        ppds_raytrace::layout::obj::header(w),
+    );
+    match store_remote::<S, M>(m, &mut arena, node, node, e) {
+        Ok(stand_in) => {
+            let t = CACHE_TABLE + node * CACHE_ENTRY;
+            m.write(t + 3, stand_in.base);
+            m.write(t + 4, stand_in.root);
+        }
+        Err(err) => fail(m, err),
+    }
+    let n = m.read(G_BV_COUNT);
+    m.write(G_BV_COUNT, n + 1);
 }
 
 fn open_scene<S: Scalar, M: Machine>(m: &mut M) -> Option<Scene> {
