@@ -1,6 +1,8 @@
 //! The PC side of the PPDS.
 #![warn(missing_docs)]
 
+pub mod bench;
+pub mod chart;
 pub mod image;
 pub mod nff;
 pub mod pc;

@@ -37,6 +37,12 @@ enum Command {
     Trace(TraceArgs),
     /// Run a sweep of configurations from a sweep file (TOML), one result file per run.
     Sweep(ppds_host::sweep::cli::SweepArgs),
+    /// Measure every target of targets.md on the reference workloads; print the figures
+    /// and write them as JSON (results/bench.json).
+    Bench(ppds_host::bench::BenchArgs),
+    /// Turn a bench file into SVG charts (results/charts/) and, with --results, the
+    /// results page (docs/results.md).
+    Chart(ppds_host::chart::ChartArgs),
 }
 
 /// The firmware's arithmetic.
@@ -461,6 +467,8 @@ fn main() -> ExitCode {
         Command::Run(a) => run_command(a),
         Command::Trace(a) => trace_command(a),
         Command::Sweep(a) => ppds_host::sweep::cli::command(a),
+        Command::Bench(a) => ppds_host::bench::command(a),
+        Command::Chart(a) => ppds_host::chart::command(a),
     }
 }
 

@@ -1,0 +1,446 @@
+//! The bench file (`results/bench.json`): what `ppds bench` measured, section by section,
+//! each with the machine, commit, date and command that produced it. `ppds chart` reads
+//! it back; every figure of `docs/results.md` comes from here.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The file's format name.
+pub const FORMAT: &str = "ppds-bench";
+/// The file's version.
+pub const VERSION: u32 = 1;
+
+/// Where and when a section was measured.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Meta {
+    /// The machine.
+    pub machine: Machine,
+    /// `git rev-parse --short HEAD` of the working directory (`-dirty` with local
+    /// changes), or `unknown`.
+    pub commit: String,
+    /// UTC date and time, `YYYY-MM-DD hh:mm`.
+    pub date: String,
+    /// The command that measured it.
+    pub command: String,
+    /// Host seconds the section took.
+    pub seconds: f64,
+    /// Whether it ran in quick mode (smaller images, fewer frames and runs).
+    pub quick: bool,
+}
+
+/// The host machine.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Machine {
+    /// Cores the process may use (`nproc`).
+    pub nproc: usize,
+    /// `model name` of `/proc/cpuinfo`.
+    pub cpu: String,
+    /// `/proc/loadavg`'s 1-minute load when the section started (other jobs on the
+    /// machine).
+    pub load_before: Option<f64>,
+}
+
+/// The workload a section ran.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Workload {
+    /// `thesis-20` (the built-in scene).
+    pub scene: String,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Frames per run.
+    pub frames: u32,
+    /// Worker nodes.
+    pub workers: u32,
+    /// Runs per configuration (medians are over these).
+    pub runs: usize,
+}
+
+/// One quantum of the fidelity sweep.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct QuantumPoint {
+    /// The scheduler's quantum, cycles.
+    pub quantum: u64,
+    /// Emulated cycles of each frame (deterministic).
+    pub frame_cycles: Vec<u64>,
+    /// Emulated seconds of the whole run.
+    pub emulated_seconds: f64,
+    /// Wall seconds of each run.
+    pub wall_seconds: Vec<f64>,
+    /// Their median.
+    pub wall_median: f64,
+    /// The largest per-frame difference from the reference quantum, % of the reference
+    /// frame's time.
+    pub max_frame_error_pct: f64,
+    /// The mean of the per-frame differences, %.
+    pub mean_frame_error_pct: f64,
+    /// Emulated ÷ median wall seconds.
+    pub real_time_factor: f64,
+}
+
+/// Speed and fidelity: thesis-20 at each quantum on the timed emulator and on the
+/// functional backend, interleaved run by run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SpeedSection {
+    /// Where and when.
+    pub meta: Meta,
+    /// What ran.
+    pub workload: Workload,
+    /// `c40_sim::sched::WORD_TIME`.
+    pub reference_quantum: u64,
+    /// `SimConfig::default().quantum` of the build.
+    pub default_quantum: u64,
+    /// One per quantum, ascending.
+    pub quanta: Vec<QuantumPoint>,
+    /// Wall seconds of each functional run (f64, untimed).
+    pub functional_wall_seconds: Vec<f64>,
+    /// Their median.
+    pub functional_wall_median: f64,
+    /// Per run: wall(timed, C40, default quantum) ÷ wall(functional, f64).
+    pub overhead_pairs: Vec<f64>,
+    /// Failed runs (configuration and error), if any.
+    pub errors: Vec<String>,
+}
+
+/// One scalar format on one backend.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FormatPoint {
+    /// `c40`, `f32`, `f64`.
+    pub scalar: String,
+    /// `timed` or `functional`.
+    pub backend: String,
+    /// Median wall seconds of the run.
+    pub wall_seconds: f64,
+    /// Emulated seconds of frame 1 (timed runs).
+    pub emulated_seconds: Option<f64>,
+    /// Frame 1 against the reference renderer: PSNR, dB (`null` when identical).
+    pub psnr_db: Option<f64>,
+    /// Pixels that differ.
+    pub differing: usize,
+    /// The largest difference, grey levels.
+    pub max_diff: u8,
+}
+
+/// One network size.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ProcessorPoint {
+    /// Workers.
+    pub workers: u32,
+    /// Emulated seconds of each frame.
+    pub frame_seconds: Vec<f64>,
+    /// Mean over frames 2… (the thesis's Figure 28 leaves out the first).
+    pub mean_later_seconds: f64,
+    /// Mean over the workers of the compute share of frames 2… (%).
+    pub worker_compute_pct: f64,
+    /// Printer-port busy share of frames 2… (%).
+    pub printer_port_pct: f64,
+    /// Wall seconds of the run.
+    pub wall_seconds: f64,
+}
+
+/// The calibration question: one full frame on one worker against the thesis's T.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Emulated seconds of a full frame on one worker (frame 2: no scene loading).
+    pub one_worker_frame_seconds: f64,
+    /// The same frame's worker compute, seconds.
+    pub one_worker_compute_seconds: f64,
+    /// Seconds the frame's bytes need at 166 KB/s (the printer-port bound).
+    pub printer_port_seconds: f64,
+    /// The thesis's T (§6.1.2).
+    pub thesis_t_seconds: f64,
+    /// Emulated ÷ thesis.
+    pub ratio: f64,
+    /// Frame size of the measurement.
+    pub width: u32,
+    /// Frame size of the measurement.
+    pub height: u32,
+}
+
+/// Image accuracy, number formats, network sizes and the calibration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AccuracySection {
+    /// Where and when.
+    pub meta: Meta,
+    /// What ran (frames: of the network-size runs; the formats run frame 1).
+    pub workload: Workload,
+    /// Wall seconds of the reference renderer (one thread).
+    pub reference_wall_seconds: f64,
+    /// Per format and backend.
+    pub formats: Vec<FormatPoint>,
+    /// 1, 2, 3 workers, C40, default quantum.
+    pub processors: Vec<ProcessorPoint>,
+    /// Whether every frame is bit-identical on 1, 2 and 3 workers.
+    pub identical_across_workers: bool,
+    /// Frames that differ between network sizes (`frame: workers a vs b, n pixels`).
+    pub worker_differences: Vec<String>,
+    /// One worker against the thesis.
+    pub calibration: Option<Calibration>,
+    /// Failed runs, if any.
+    pub errors: Vec<String>,
+}
+
+/// Coherence: speed-up against image error, when the firmware and `ppds run` have it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CoherenceSection {
+    /// Where and when.
+    pub meta: Meta,
+    /// `measured` or why not.
+    pub status: String,
+}
+
+/// Peak memory of a traced run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MemorySection {
+    /// Where and when.
+    pub meta: Meta,
+    /// What ran.
+    pub workload: Workload,
+    /// Peak resident memory (VmHWM) of the `ppds run --trace` process, MB (10^6 bytes).
+    pub peak_rss_mb: Option<f64>,
+    /// The same run without a trace, MB.
+    pub untraced_peak_rss_mb: Option<f64>,
+    /// Bytes of the trace file.
+    pub trace_bytes: u64,
+    /// Trace events the report sink saw.
+    pub trace_events: u64,
+    /// Wall seconds of the traced run.
+    pub wall_seconds: f64,
+    /// Why not measured, if not.
+    pub error: Option<String>,
+}
+
+/// One criterion benchmark of `firmware/c40/benches/f40.rs`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct F40Row {
+    /// `add`, `mul`, `div`, `sqrt`, `mul_add`, `mul_add_chain`.
+    pub bench: String,
+    /// C40 (`F40`), million elements per second (criterion's point estimate).
+    pub c40_melem_s: f64,
+    /// `f64`, million elements per second.
+    pub f64_melem_s: f64,
+    /// Operations per element (2 for the `mul_add`s).
+    pub ops_per_element: u32,
+}
+
+/// C40 arithmetic throughput.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct F40Section {
+    /// Where and when.
+    pub meta: Meta,
+    /// One per benchmark.
+    pub rows: Vec<F40Row>,
+    /// Why not measured, if not.
+    pub error: Option<String>,
+}
+
+/// The link model against the signal-level reference.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LinkSection {
+    /// Where and when.
+    pub meta: Meta,
+    /// Generated cases.
+    pub cases: u64,
+    /// Cases identical: word-level against signal-level.
+    pub identical: u64,
+    /// Cases identical: ends one word time apart against lockstep.
+    pub lazy_identical: u64,
+    /// The example's coverage line.
+    pub covered: String,
+    /// Why not measured, if not.
+    pub error: Option<String>,
+}
+
+/// `cargo test --workspace` from a clean checkout.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CiSection {
+    /// Where and when.
+    pub meta: Meta,
+    /// Seconds, build included.
+    pub seconds: f64,
+    /// Whether it passed.
+    pub passed: bool,
+    /// Tests that passed (the sum of cargo's `test result` lines).
+    pub tests_passed: u64,
+    /// Tests that failed.
+    pub tests_failed: u64,
+    /// Why not measured, if not.
+    pub error: Option<String>,
+}
+
+/// Newton–Raphson error for one operation and step count.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct NrRow {
+    /// `a/b`, `1/b`, `sqrt`.
+    pub op: String,
+    /// Newton–Raphson steps after the 8-bit seed.
+    pub steps: u32,
+    /// C40: largest error, ulps of a single-precision mantissa of the exact result.
+    pub c40_max_single_ulps: f64,
+    /// C40: mean error, single ulps.
+    pub c40_mean_single_ulps: f64,
+    /// C40: correct bits, `−log2(max relative error)`.
+    pub c40_bits: f64,
+    /// The same iteration from the same seed in `f64`: largest error, `f64` ulps.
+    pub f64_max_ulps: f64,
+    /// `f64`: correct bits.
+    pub f64_bits: f64,
+    /// C40 cycles of the runtime sequence.
+    pub c40_cycles: u64,
+}
+
+/// Ray–sphere intersection at one distance or grazing offset.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SphereRow {
+    /// `far` (sphere at `distance`, ray through its centre) or `grazing` (ray passing
+    /// `1 − grazing` radii from the centre, at thesis-20's camera distance).
+    pub case: String,
+    /// Distance from the ray origin to the centre, scene units.
+    pub distance: f64,
+    /// `1 − offset/radius`: 1 for the far cases (through the centre), small for grazing.
+    pub grazing: f64,
+    /// `c40`, `f32`, `f64`.
+    pub scalar: String,
+    /// Rays tried.
+    pub rays: u32,
+    /// Rays that missed although they hit.
+    pub misses: u32,
+    /// Largest |t − t_exact| over the hits, scene units.
+    pub max_t_error: f64,
+    /// Largest relative error of t.
+    pub max_rel_t_error: f64,
+    /// Hit points more than ε = 1e-4 inside the sphere (they shadow themselves).
+    pub inside_by_more_than_eps: u32,
+}
+
+/// Shadow acne against the self-intersection epsilon.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct AcneRow {
+    /// ε, scene units.
+    pub epsilon: f64,
+    /// `c40`, `f32`, `f64`.
+    pub scalar: String,
+    /// Frame 1 against the reference renderer at its ε = 1e-4: pixels that differ.
+    pub differing: usize,
+    /// Largest difference.
+    pub max_diff: u8,
+    /// PSNR, dB (`null` when identical).
+    pub psnr_db: Option<f64>,
+    /// Pixels darker than the reference by more than 8 levels (acne darkens).
+    pub darker: usize,
+}
+
+/// Numerical stability.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StabilitySection {
+    /// Where and when.
+    pub meta: Meta,
+    /// Operands per Newton–Raphson row.
+    pub nr_operands: u32,
+    /// Division, reciprocal and square root.
+    pub nr: Vec<NrRow>,
+    /// Ray–sphere intersection.
+    pub sphere: Vec<SphereRow>,
+    /// Image size of the acne runs.
+    pub acne_size: (u32, u32),
+    /// Shadow acne.
+    pub acne: Vec<AcneRow>,
+    /// Failed runs, if any.
+    pub errors: Vec<String>,
+}
+
+/// The whole bench file.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BenchFile {
+    /// [`FORMAT`].
+    pub format: String,
+    /// [`VERSION`].
+    pub version: u32,
+    /// Speed and fidelity.
+    pub speed: Option<SpeedSection>,
+    /// Image accuracy, formats, network sizes, calibration.
+    pub accuracy: Option<AccuracySection>,
+    /// Coherence.
+    pub coherence: Option<CoherenceSection>,
+    /// Peak memory.
+    pub memory: Option<MemorySection>,
+    /// C40 arithmetic throughput.
+    pub f40: Option<F40Section>,
+    /// Link equivalence.
+    pub link_equivalence: Option<LinkSection>,
+    /// CI time.
+    pub ci: Option<CiSection>,
+    /// Numerical stability.
+    pub stability: Option<StabilitySection>,
+}
+
+impl BenchFile {
+    /// An empty file.
+    pub fn new() -> BenchFile {
+        BenchFile {
+            format: FORMAT.into(),
+            version: VERSION,
+            ..BenchFile::default()
+        }
+    }
+
+    /// Reads a bench file.
+    ///
+    /// # Errors
+    /// The file cannot be read, is not JSON of this format, or is another version; the
+    /// message names the file (and the line and column for bad JSON).
+    pub fn read(path: &Path) -> Result<BenchFile, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Parses a bench file's text.
+    ///
+    /// # Errors
+    /// Not JSON, not a bench file, or another version.
+    pub fn parse(text: &str) -> Result<BenchFile, String> {
+        let v: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
+        match v.get("format").and_then(|f| f.as_str()) {
+            Some(FORMAT) => {}
+            Some(other) => {
+                return Err(format!(
+                    "a {other:?} file, not a bench file ({FORMAT:?}, written by ppds bench)"
+                ))
+            }
+            None => return Err(format!("no \"format\": {FORMAT:?} (written by ppds bench)")),
+        }
+        match v.get("version").and_then(|f| f.as_u64()) {
+            Some(x) if x == VERSION as u64 => {}
+            Some(x) => {
+                return Err(format!(
+                "bench file version {x}; this ppds reads version {VERSION}: run ppds bench again"
+            ))
+            }
+            None => return Err("no \"version\"".into()),
+        }
+        serde_json::from_value(v).map_err(|e| format!("not a valid bench file: {e}"))
+    }
+
+    /// The file as pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+}
+
+/// The median of `v` (the mean of the middle two for an even count; 0 for none).
+pub fn median(v: &[f64]) -> f64 {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if s.is_empty() {
+        return 0.0;
+    }
+    s.sort_by(|a, b| a.total_cmp(b));
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        (s[n / 2 - 1] + s[n / 2]) / 2.0
+    }
+}

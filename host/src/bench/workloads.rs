@@ -1,0 +1,343 @@
+//! The thesis-20 measurements: speed and fidelity (timed emulator at each quantum, the
+//! functional backend beside it), and image accuracy, number formats, network sizes and
+//! the calibration question.
+
+use super::model::{
+    median, AccuracySection, Calibration, FormatPoint, ProcessorPoint, QuantumPoint, SpeedSection,
+};
+use super::Config;
+use crate::image::Image;
+use crate::reference;
+use crate::run::{self, Backend, RunOptions, RunSummary, ScalarKind};
+use c40_sim::time::CYCLES_PER_SECOND;
+use std::time::Instant;
+
+/// The thesis's T: one processor, seconds (§6.1.2).
+pub const THESIS_T_SECONDS: f64 = 8.5;
+
+fn options(cfg: &Config, workers: u32, frames: u32) -> RunOptions {
+    RunOptions {
+        workers: Some(workers),
+        frames: Some(frames),
+        size: Some((cfg.width, cfg.height)),
+        out: None,
+        progress: false,
+        ..RunOptions::default()
+    }
+}
+
+fn go(o: &RunOptions, what: &str) -> Result<RunSummary, String> {
+    run::run(o).map_err(|e| format!("{what}: {e}"))
+}
+
+/// Speed and fidelity: per round, the functional run (f64) and then the timed run (C40)
+/// at each quantum, so that every ratio compares runs made side by side.
+pub fn speed(cfg: &Config) -> SpeedSection {
+    let mut quanta = cfg.quanta.clone();
+    quanta.push(c40_sim::WORD_TIME);
+    quanta.push(c40_sim::SimConfig::default().quantum);
+    quanta.sort_unstable();
+    quanta.dedup();
+    let reference = c40_sim::WORD_TIME;
+    let default = c40_sim::SimConfig::default().quantum;
+    // Default first after the functional run: the overhead pair runs back to back.
+    let mut order = vec![default];
+    order.extend(quanta.iter().copied().filter(|&q| q != default));
+    let mut points: Vec<QuantumPoint> = quanta
+        .iter()
+        .map(|&q| QuantumPoint {
+            quantum: q,
+            ..QuantumPoint::default()
+        })
+        .collect();
+    let mut functional = Vec::new();
+    let mut pairs = Vec::new();
+    let mut errors = Vec::new();
+    let total = cfg.runs * (quanta.len() + 1);
+    let mut done = 0;
+    for round in 0..cfg.runs {
+        let mut o = options(cfg, 3, cfg.frames);
+        o.backend = Backend::Functional;
+        o.scalar = ScalarKind::F64;
+        let f = go(&o, "functional f64");
+        done += 1;
+        let fwall = match f {
+            Ok(s) => {
+                cfg.say(&format!(
+                    "[speed {done}/{total}] functional f64: wall {:.2} s",
+                    s.report.host.wall_seconds
+                ));
+                functional.push(s.report.host.wall_seconds);
+                Some(s.report.host.wall_seconds)
+            }
+            Err(e) => {
+                errors.push(e);
+                None
+            }
+        };
+        for &q in &order {
+            let mut o = options(cfg, 3, cfg.frames);
+            o.quantum = Some(q);
+            done += 1;
+            let Some(p) = points.iter_mut().find(|p| p.quantum == q) else {
+                continue;
+            };
+            match go(&o, &format!("timed c40 quantum {q}")) {
+                Ok(s) => {
+                    let h = &s.report.host;
+                    cfg.say(&format!(
+                        "[speed {done}/{total}] timed c40 quantum {q}: emulated {:.3} s, wall {:.2} s, RTF {:.2}",
+                        h.emulated_seconds, h.wall_seconds, h.real_time_factor
+                    ));
+                    let cycles: Vec<u64> = s.report.frames.iter().map(|f| f.cycles).collect();
+                    if round == 0 {
+                        p.frame_cycles = cycles;
+                        p.emulated_seconds = h.emulated_seconds;
+                    } else if p.frame_cycles != cycles {
+                        errors.push(format!(
+                            "quantum {q}: round {} gave other frame times than round 1 (the emulator should be deterministic)",
+                            round + 1
+                        ));
+                    }
+                    p.wall_seconds.push(h.wall_seconds);
+                    if q == default {
+                        if let Some(fw) = fwall {
+                            if fw > 0.0 {
+                                pairs.push(h.wall_seconds / fw);
+                            }
+                        }
+                    }
+                }
+                Err(e) => errors.push(e),
+            }
+        }
+    }
+    let ref_cycles = points
+        .iter()
+        .find(|p| p.quantum == reference)
+        .map(|p| p.frame_cycles.clone())
+        .unwrap_or_default();
+    for p in &mut points {
+        p.wall_median = median(&p.wall_seconds);
+        p.real_time_factor = if p.wall_median > 0.0 {
+            p.emulated_seconds / p.wall_median
+        } else {
+            0.0
+        };
+        let errs: Vec<f64> = p
+            .frame_cycles
+            .iter()
+            .zip(&ref_cycles)
+            .map(|(&c, &r)| (c as f64 - r as f64).abs() / (r as f64).max(1.0) * 100.0)
+            .collect();
+        p.max_frame_error_pct = errs.iter().copied().fold(0.0, f64::max);
+        p.mean_frame_error_pct = if errs.is_empty() {
+            0.0
+        } else {
+            errs.iter().sum::<f64>() / errs.len() as f64
+        };
+        if p.frame_cycles.len() != ref_cycles.len() && !p.frame_cycles.is_empty() {
+            errors.push(format!(
+                "quantum {}: {} frames against the reference's {}",
+                p.quantum,
+                p.frame_cycles.len(),
+                ref_cycles.len()
+            ));
+        }
+    }
+    SpeedSection {
+        meta: Default::default(),
+        workload: cfg.workload(3, cfg.frames),
+        reference_quantum: reference,
+        default_quantum: default,
+        quanta: points,
+        functional_wall_median: median(&functional),
+        functional_wall_seconds: functional,
+        overhead_pairs: pairs,
+        errors,
+    }
+}
+
+fn compare(img: &Image, reference: &Image) -> (Option<f64>, usize, u8) {
+    match img.compare(reference) {
+        Ok(c) => (
+            c.psnr.is_finite().then_some(c.psnr),
+            c.differing,
+            c.max_diff,
+        ),
+        Err(_) => (Some(0.0), img.data().len(), 255),
+    }
+}
+
+/// The reference renderer's frame 1 of thesis-20 at the configured size, and its wall
+/// seconds.
+pub fn reference_frame(cfg: &Config) -> Result<(Image, f64), String> {
+    let (scene, _, _) = run::load_scene(None).map_err(|e| e.to_string())?;
+    let t = Instant::now();
+    let img = reference::render(
+        &scene,
+        cfg.width,
+        cfg.height,
+        &reference::Options::default(),
+    );
+    Ok((img, t.elapsed().as_secs_f64()))
+}
+
+/// Image accuracy (frame 1 against the reference renderer), the three number formats on
+/// both backends, 1–3 workers (bit-identity, Figure 28) and the calibration.
+pub fn accuracy(cfg: &Config) -> AccuracySection {
+    let mut errors = Vec::new();
+    let (reference, ref_wall) = match reference_frame(cfg) {
+        Ok(r) => r,
+        Err(e) => {
+            return AccuracySection {
+                errors: vec![format!("the reference renderer: {e}")],
+                ..AccuracySection::default()
+            }
+        }
+    };
+    cfg.say(&format!(
+        "[accuracy] reference renderer {}x{}: {ref_wall:.2} s",
+        cfg.width, cfg.height
+    ));
+    let mut formats = Vec::new();
+    for backend in [Backend::Timed, Backend::Functional] {
+        for scalar in [ScalarKind::C40, ScalarKind::F32, ScalarKind::F64] {
+            let mut walls = Vec::new();
+            let mut point = None;
+            for _ in 0..cfg.runs {
+                let mut o = options(cfg, 3, 1);
+                o.scalar = scalar;
+                o.backend = backend;
+                o.keep_frames = true;
+                match go(&o, &format!("frame 1, {scalar} {backend}")) {
+                    Ok(s) => {
+                        walls.push(s.report.host.wall_seconds);
+                        if point.is_none() {
+                            let (psnr, differing, max_diff) = s
+                                .frames
+                                .first()
+                                .map(|f| compare(&f.image, &reference))
+                                .unwrap_or((Some(0.0), 0, 255));
+                            point = Some(FormatPoint {
+                                scalar: scalar.name().into(),
+                                backend: backend.name().into(),
+                                wall_seconds: 0.0,
+                                emulated_seconds: (backend == Backend::Timed)
+                                    .then(|| s.report.frames.first().map_or(0.0, |f| f.seconds)),
+                                psnr_db: psnr,
+                                differing,
+                                max_diff,
+                            });
+                        }
+                    }
+                    Err(e) => {
+                        errors.push(e);
+                        break;
+                    }
+                }
+            }
+            if let Some(mut p) = point {
+                p.wall_seconds = median(&walls);
+                cfg.say(&format!(
+                    "[accuracy] frame 1 {scalar} {backend}: wall {:.2} s, PSNR {}, {} pixels differ",
+                    p.wall_seconds,
+                    p.psnr_db.map_or("inf".into(), |v| format!("{v:.1} dB")),
+                    p.differing
+                ));
+                formats.push(p);
+            }
+        }
+    }
+    let mut processors = Vec::new();
+    let mut images: Vec<(u32, Vec<Image>)> = Vec::new();
+    let mut calibration = None;
+    for workers in [1u32, 2, 3] {
+        let mut o = options(cfg, workers, cfg.frames);
+        o.keep_frames = true;
+        match go(&o, &format!("{workers} workers")) {
+            Ok(s) => {
+                let r = &s.report;
+                let secs: Vec<f64> = r.frames.iter().map(|f| f.seconds).collect();
+                let later: Vec<&crate::report::Period> = r.frames.iter().skip(1).collect();
+                let later = if later.is_empty() {
+                    r.frames.iter().collect()
+                } else {
+                    later
+                };
+                let n = later.len().max(1) as f64;
+                let mean = later.iter().map(|f| f.seconds).sum::<f64>() / n;
+                let pct = |f: &dyn Fn(&crate::report::Period) -> f64| {
+                    later
+                        .iter()
+                        .map(|p| f(p) / (p.cycles as f64).max(1.0))
+                        .sum::<f64>()
+                        / n
+                        * 100.0
+                };
+                let p = ProcessorPoint {
+                    workers,
+                    frame_seconds: secs,
+                    mean_later_seconds: mean,
+                    worker_compute_pct: pct(&|p| p.split.worker_compute),
+                    printer_port_pct: pct(&|p| p.printer_port.busy_cycles as f64),
+                    wall_seconds: r.host.wall_seconds,
+                };
+                cfg.say(&format!(
+                    "[accuracy] {workers} worker(s), {} frames: {mean:.3} s per later frame, wall {:.1} s",
+                    r.frames.len(),
+                    r.host.wall_seconds
+                ));
+                if workers == 1 {
+                    if let Some(f) = later.first() {
+                        calibration = Some(Calibration {
+                            one_worker_frame_seconds: f.seconds,
+                            one_worker_compute_seconds: f.split.worker_compute
+                                / CYCLES_PER_SECOND as f64,
+                            printer_port_seconds: f.printer_port.bytes_over_rate_seconds,
+                            thesis_t_seconds: THESIS_T_SECONDS,
+                            ratio: f.seconds / THESIS_T_SECONDS,
+                            width: cfg.width,
+                            height: cfg.height,
+                        });
+                    }
+                }
+                processors.push(p);
+                images.push((workers, s.frames.into_iter().map(|f| f.image).collect()));
+            }
+            Err(e) => errors.push(e),
+        }
+    }
+    let mut differences = Vec::new();
+    if let Some((w0, base)) = images.last() {
+        for (w, imgs) in &images[..images.len() - 1] {
+            if imgs.len() != base.len() {
+                differences.push(format!(
+                    "{w} workers gave {} frames, {w0} workers {}",
+                    imgs.len(),
+                    base.len()
+                ));
+            }
+            for (k, (a, b)) in imgs.iter().zip(base).enumerate() {
+                if a != b {
+                    let d = a.compare(b).map_or(a.data().len(), |c| c.differing);
+                    differences.push(format!(
+                        "frame {}: {w} vs {w0} workers, {d} pixels differ",
+                        k + 1
+                    ));
+                }
+            }
+        }
+    }
+    AccuracySection {
+        meta: Default::default(),
+        workload: cfg.workload(3, cfg.frames),
+        reference_wall_seconds: ref_wall,
+        formats,
+        identical_across_workers: images.len() == 3 && differences.is_empty(),
+        worker_differences: differences,
+        processors,
+        calibration,
+        errors,
+    }
+}

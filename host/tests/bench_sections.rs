@@ -1,0 +1,108 @@
+//! `ppds bench`'s sections on a tiny workload: structure and the figures that do not
+//! depend on the host (never timings).
+
+use ppds_host::bench::model::{median, BenchFile};
+use ppds_host::bench::{targets, workloads, Config};
+use std::path::PathBuf;
+
+fn tiny() -> Config {
+    Config {
+        quick: true,
+        runs: 1,
+        width: 64,
+        height: 48,
+        // One frame: independent of the animation firmware's later frames.
+        frames: 1,
+        quanta: vec![100],
+        workspace: PathBuf::from("."),
+        cargo: PathBuf::from("cargo"),
+        progress: false,
+    }
+}
+
+#[test]
+fn the_speed_section_measures_every_quantum_against_the_reference() {
+    let s = workloads::speed(&tiny());
+    assert!(s.errors.is_empty(), "{:?}", s.errors);
+    let quanta: Vec<u64> = s.quanta.iter().map(|p| p.quantum).collect();
+    assert!(quanta.contains(&c40_sim::WORD_TIME) && quanta.contains(&100));
+    assert!(quanta.contains(&c40_sim::SimConfig::default().quantum));
+    let r = targets::point(&s, s.reference_quantum).unwrap();
+    assert_eq!(r.max_frame_error_pct, 0.0);
+    assert!(!r.frame_cycles.is_empty());
+    for p in &s.quanta {
+        assert_eq!(p.frame_cycles.len(), r.frame_cycles.len());
+        assert_eq!(p.wall_seconds.len(), 1);
+    }
+    assert_eq!(s.functional_wall_seconds.len(), 1);
+    assert_eq!(s.overhead_pairs.len(), 1);
+    let mut f = BenchFile::new();
+    f.speed = Some(s);
+    let rows = targets::rows(&f);
+    for id in [
+        "speed-rtf",
+        "speed-overhead",
+        "fidelity-error",
+        "fidelity-speed",
+    ] {
+        let row = rows.iter().find(|r| r.id == id).unwrap();
+        assert!(row.met.is_some(), "{id}: {}", row.figure);
+    }
+    let fe = rows.iter().find(|r| r.id == "fidelity-error").unwrap();
+    if c40_sim::SimConfig::default().quantum == c40_sim::WORD_TIME {
+        assert_eq!(fe.met, Some(true));
+    }
+    // The file survives a round trip.
+    let back = BenchFile::parse(&f.to_json()).unwrap();
+    assert_eq!(back, f);
+}
+
+#[test]
+fn the_accuracy_section_compares_formats_and_network_sizes() {
+    let a = workloads::accuracy(&tiny());
+    assert!(a.errors.is_empty(), "{:?}", a.errors);
+    assert_eq!(a.formats.len(), 6);
+    let c40 = a
+        .formats
+        .iter()
+        .find(|p| p.scalar == "c40" && p.backend == "timed")
+        .unwrap();
+    assert!(c40.psnr_db.is_none_or(|d| d >= 40.0), "{c40:?}");
+    assert!(c40.emulated_seconds.is_some());
+    let f = a
+        .formats
+        .iter()
+        .find(|p| p.scalar == "f64" && p.backend == "functional")
+        .unwrap();
+    assert_eq!(f.emulated_seconds, None);
+    assert_eq!(a.processors.len(), 3);
+    assert!(a.identical_across_workers, "{:?}", a.worker_differences);
+    let c = a.calibration.as_ref().unwrap();
+    assert!(c.one_worker_frame_seconds > 0.0);
+    assert_eq!(c.thesis_t_seconds, 8.5);
+}
+
+#[test]
+fn bad_bench_files_are_clear_errors() {
+    assert!(BenchFile::parse("{").unwrap_err().contains("not JSON"));
+    assert!(
+        BenchFile::parse("{\"format\": \"ppds-run-report\", \"version\": 1}")
+            .unwrap_err()
+            .contains("not a bench file")
+    );
+    assert!(
+        BenchFile::parse("{\"format\": \"ppds-bench\", \"version\": 99}")
+            .unwrap_err()
+            .contains("version 99")
+    );
+    assert!(
+        BenchFile::parse("{\"format\": \"ppds-bench\", \"version\": 1, \"speed\": 3}")
+            .unwrap_err()
+            .contains("not a valid bench file")
+    );
+    let e = BenchFile::read(std::path::Path::new("/nonexistent/bench.json")).unwrap_err();
+    assert!(e.contains("/nonexistent/bench.json"), "{e}");
+    assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+    assert_eq!(median(&[4.0, 1.0]), 2.5);
+    assert_eq!(median(&[]), 0.0);
+}
