@@ -245,6 +245,14 @@ impl Dma {
             for k in 0..CHANNELS as usize {
                 let n = (first + k) % CHANNELS as usize;
                 for aux in [false, true] {
+                    let phase = if aux {
+                        self.ch[n].aux.phase
+                    } else {
+                        self.ch[n].primary.phase
+                    };
+                    if phase == Phase::Stopped {
+                        continue;
+                    }
                     if let Some(cost) = self.step(n, aux, t, die, bus)? {
                         self.free_at = t + cost;
                         self.next = (n + 1) % CHANNELS as usize;
