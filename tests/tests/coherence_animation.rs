@@ -79,22 +79,37 @@ fn animate(speed: f64) -> Vec<Row> {
     rows
 }
 
+/// (re-traced pixels, coherence ≠ full, coherence vs reference, full vs reference) per
+/// frame.
+fn figures(rows: &[Row]) -> [Vec<usize>; 4] {
+    [
+        rows.iter().map(|r| r.retraced).collect(),
+        rows.iter().map(|r| r.method).collect(),
+        rows.iter().map(|r| r.coh_err.0).collect(),
+        rows.iter().map(|r| r.full_err.0).collect(),
+    ]
+}
+
 #[test]
 fn thesis20_speed_1_coherence_against_full_rerender() {
     let rows = animate(1.0);
-    let retraced: Vec<usize> = rows.iter().map(|r| r.retraced).collect();
-    let method: Vec<usize> = rows.iter().map(|r| r.method).collect();
-    let coh_err: Vec<usize> = rows.iter().map(|r| r.coh_err.0).collect();
-    let full_err: Vec<usize> = rows.iter().map(|r| r.full_err.0).collect();
-    println!("{retraced:?} {method:?} {coh_err:?} {full_err:?}");
+    let [retraced, method, coh_err, full_err] = figures(&rows);
+    // Measured (docs/coherence.md): 87–88 % coherence; the method adds no error on this
+    // scene at this size; both runs differ from the f64 reference in 2 pixels of frame 5,
+    // by 1 grey level (the C40's arithmetic).
+    assert_eq!(retraced, [3072, 387, 371, 375, 385, 385, 367, 371, 387, 371]);
+    assert_eq!(method, [0; 10]);
+    assert_eq!(coh_err, [0, 0, 0, 0, 0, 2, 0, 0, 0, 0]);
+    assert_eq!(full_err, coh_err);
 }
 
 #[test]
 fn thesis20_speed_5_coherence_against_full_rerender() {
     let rows = animate(5.0);
-    let retraced: Vec<usize> = rows.iter().map(|r| r.retraced).collect();
-    let method: Vec<usize> = rows.iter().map(|r| r.method).collect();
-    let coh_err: Vec<usize> = rows.iter().map(|r| r.coh_err.0).collect();
-    let full_err: Vec<usize> = rows.iter().map(|r| r.full_err.0).collect();
-    println!("{retraced:?} {method:?} {coh_err:?} {full_err:?}");
+    let [retraced, method, coh_err, full_err] = figures(&rows);
+    // Measured: fewer pixels each frame as the spheres wander out of the view.
+    assert_eq!(retraced, [3072, 471, 411, 355, 345, 299, 300, 295, 295, 273]);
+    assert_eq!(method, [0; 10]);
+    assert_eq!(coh_err, [0; 10]);
+    assert_eq!(full_err, [0; 10]);
 }

@@ -115,7 +115,7 @@ pub(crate) const IMAGE: Pool = Pool {
 };
 /// MOVEDATA entries one frame may bring (moved objects this worker holds): id and the
 /// centre (room for 2-word scalars).
-pub const MAX_MOVED: u32 = 128;
+pub const MAX_MOVED: u32 = 256;
 pub(crate) const MOVED_ENTRY: u32 = 7;
 /// Objects the XFER inbox holds per frame, and the words of each slot (a length word
 /// and the record: a sphere's record with 2-word scalars is 25 words).
@@ -123,7 +123,7 @@ pub const MAX_XFER: u32 = 32;
 pub(crate) const XFER_SLOT: u32 = 26;
 /// Object ids a frame's NETMAPs may name, in (from the other workers) and out (this
 /// worker's own moved objects' nets).
-pub const MAX_NETMAP: u32 = 256;
+pub const MAX_NETMAP: u32 = 512;
 /// Net-table slots when memory allows ([`MIN_NET_SLOTS`] otherwise). Two words a slot;
 /// the table is kept at most three-quarters full.
 pub const NET_SLOTS: u32 = 1024;

@@ -164,9 +164,9 @@ const MV_CENTER: u32 = 6;
 /// The PIXLIST inbox: sender, `x0 | x1 << 16`, `y0 | y1 << 16`.
 const RECTS_IN: Addr = MOVERS + MAX_MOVERS * MOVER_WORDS;
 /// Rectangles the PIXLIST inbox holds per frame.
-pub const MAX_RECTS_IN: u32 = 1024;
+pub const MAX_RECTS_IN: u32 = 2048;
 /// Entries of the job lists.
-pub const MAX_JOBS: u32 = 2048;
+pub const MAX_JOBS: u32 = 3072;
 /// Rectangles of each of the merge's two work arrays.
 pub const MERGE_WORK: u32 = 1024;
 const JOBS: Jobs = Jobs {
