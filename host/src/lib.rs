@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod chart;
 pub mod image;
+pub mod model;
 pub mod nff;
 pub mod pc;
 pub mod reference;

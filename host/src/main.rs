@@ -43,6 +43,9 @@ enum Command {
     /// Turn a bench file into SVG charts (results/charts/) and, with --results, the
     /// results page (docs/results.md).
     Chart(ppds_host::chart::ChartArgs),
+    /// Fit and test the communication cost models on sweep results (Equation 5 and the
+    /// resource model), with charts.
+    Model(ppds_host::model::cli::ModelArgs),
 }
 
 /// The firmware's arithmetic.
@@ -469,6 +472,7 @@ fn main() -> ExitCode {
         Command::Sweep(a) => ppds_host::sweep::cli::command(a),
         Command::Bench(a) => ppds_host::bench::command(a),
         Command::Chart(a) => ppds_host::chart::command(a),
+        Command::Model(a) => ppds_host::model::cli::command(a),
     }
 }
 

@@ -1,0 +1,796 @@
+//! `ppds model fit`: the communication cost models of `docs/cost-model.md` ("The
+//! communication cost model"), fitted to sweep results (`ppds sweep`) and tested on runs
+//! not used for fitting.
+//!
+//! * **Equation 5** of the thesis (§6.1.2): `Q = T/P + S·Z·(P−1)·(1 − coherence)`, with
+//!   `T` the time of the same frame on one processor and `S` found as footnote 13 says:
+//!   the equation solved for `S` at every measured frame (the thesis had 9), and the
+//!   expected value (the mean) taken. The first frame is left out (footnote 12).
+//! * **The resource model** ([`Resource`]): a frame takes as long as its busiest resource
+//!   on the critical path — `Q = max(printer port, worker)`. The printer-port term is the
+//!   words the PC receives times the card link's cycles per word, measured on traces; the
+//!   worker term is its share of the pixels times the compute per pixel (measured on the
+//!   training runs at that worker count, or the nearest one), plus the Hockney cost
+//!   `α + β·n` of every message hop a worker waits for (`RQ`/`PACK` per block, `REQMEM`/
+//!   `OBJR` per remote memory), with α and β of each message type fitted to the hops the
+//!   traces recorded (`sweep::tracestats`).
+//!
+//! Both models predict each frame of a test run from what the run's configuration and
+//! its counts say — the worker count `P`, the scene's objects `Z`, the frame's measured
+//! coherence (Equation 5) or its pixel and message counts (the resource model); neither
+//! sees a test run's times.
+
+pub mod chart;
+pub mod cli;
+
+use crate::sweep::tracestats::TypeStats;
+use crate::sweep::{self, RunResult, SceneChoice, Status};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// H1 cycles per second.
+const HZ: f64 = c40_sim::time::CYCLES_PER_SECOND as f64;
+
+/// One measured frame: what the models see and what they must predict.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Point {
+    /// The run's result id.
+    pub run: String,
+    /// Whether the run is in the training set.
+    pub train: bool,
+    /// The group of runs that share everything but the network (scene, size, speed,
+    /// coherence, seed, scalar): `T` comes from the group's single-worker run.
+    pub group: String,
+    /// The frame (from 1).
+    pub frame: u32,
+    /// Workers: the thesis's P (its root is dedicated, footnote 15).
+    pub workers: usize,
+    /// The topology's name.
+    pub topology: String,
+    /// Objects in the scene: the thesis's Z.
+    pub objects: usize,
+    /// The measured frame time, seconds: the thesis's Q.
+    pub seconds: f64,
+    /// Pixels traced in the frame (by the root's frames).
+    pub pixels: u64,
+    /// Pixels in the image.
+    pub image_pixels: u64,
+    /// Frame-to-frame coherence: 1 − traced ÷ image pixels (thesis §6.1).
+    pub coherence: f64,
+    /// Words the printer port carried to the PC in the frame (bytes ÷ 4).
+    pub words_to_pc: f64,
+    /// Blocks traced.
+    pub blocks: u64,
+    /// Σ worker compute cycles in the frame.
+    pub worker_compute: f64,
+    /// The busiest worker's compute cycles.
+    pub worker_compute_max: f64,
+    /// Messages and words of each type, over all hops.
+    pub messages: BTreeMap<String, (u64, u64)>,
+}
+
+/// Reads result files; directories are read for their `*.json` files (sorted).
+///
+/// # Errors
+/// A file that cannot be read or is not a sweep result (naming the file).
+pub fn read_results(paths: &[PathBuf]) -> Result<Vec<RunResult>, String> {
+    let mut files = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut v: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| format!("{}: cannot read: {e}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|x| x.extension().is_some_and(|e| e == "json"))
+                .collect();
+            v.sort();
+            files.extend(v);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    if files.is_empty() {
+        return Err("no result files (give sweep result files or directories)".into());
+    }
+    files.iter().map(|f| sweep::read_result(f)).collect()
+}
+
+fn objects_of(r: &RunResult) -> usize {
+    match (&r.config.scene, r.config.objects) {
+        (SceneChoice::Thesis20, Some(n)) => n as usize,
+        (SceneChoice::Thesis20, None) => 20,
+        (SceneChoice::File(p), _) => crate::nff::read_file(p)
+            .map(|s| s.scene.objects.len())
+            .unwrap_or(0),
+    }
+}
+
+/// The group key of a run: everything but the network.
+pub fn group_of(r: &RunResult) -> String {
+    let c = &r.config;
+    format!(
+        "{} {}x{} speed {} {} seed {} {}",
+        c.scene_name(),
+        c.size.0,
+        c.size.1,
+        c.speed,
+        if c.coherence { "coherence" } else { "full" },
+        c.seed,
+        c.scalar
+    )
+}
+
+fn u(v: &serde_json::Value, k: &str) -> u64 {
+    v.get(k).and_then(|x| x.as_u64()).unwrap_or(0)
+}
+
+/// The frames of the results as points. Frames of failed runs that the PC received in
+/// full are kept (a run that deadlocked in frame 3 measured frames 1 and 2).
+pub fn points(results: &[RunResult], train: &dyn Fn(&RunResult) -> bool) -> Vec<Point> {
+    let mut out = Vec::new();
+    for r in results {
+        let Some(rep) = &r.report else { continue };
+        let Some(frames) = rep.get("frames").and_then(|f| f.as_array()) else {
+            continue;
+        };
+        let image = r.config.size.0 as u64 * r.config.size.1 as u64;
+        let z = objects_of(r);
+        let is_train = train(r);
+        for f in frames {
+            let nodes = f.get("nodes").and_then(|n| n.as_array());
+            let workers: Vec<&serde_json::Value> = nodes
+                .map(|n| {
+                    n.iter()
+                        .filter(|x| x.get("role").and_then(|r| r.as_str()) == Some("worker"))
+                        .collect()
+                })
+                .unwrap_or_default();
+            let pixels: u64 = workers.iter().map(|w| u(w, "pixels")).sum();
+            let blocks: u64 = workers.iter().map(|w| u(w, "blocks")).sum();
+            let comp: Vec<f64> = workers.iter().map(|w| u(w, "compute") as f64).collect();
+            let mut messages = BTreeMap::new();
+            if let Some(ms) = f.get("messages").and_then(|m| m.as_array()) {
+                for m in ms {
+                    if let Some(t) = m.get("type").and_then(|t| t.as_str()) {
+                        messages.insert(t.to_string(), (u(m, "messages"), u(m, "words")));
+                    }
+                }
+            }
+            let seconds = f.get("seconds").and_then(|s| s.as_f64()).unwrap_or(0.0);
+            let to_pc = f
+                .get("printer_port")
+                .map(|p| u(p, "bytes_to_pc"))
+                .unwrap_or(0);
+            if seconds <= 0.0 || image == 0 {
+                continue;
+            }
+            out.push(Point {
+                run: r.id.clone(),
+                train: is_train,
+                group: group_of(r),
+                frame: u(f, "frame") as u32,
+                workers: r.config.worker_count(),
+                topology: r.config.topology_name.clone(),
+                objects: z,
+                seconds,
+                pixels,
+                image_pixels: image,
+                coherence: 1.0 - (pixels as f64 / image as f64).min(1.0),
+                words_to_pc: to_pc as f64 / 4.0,
+                blocks,
+                worker_compute: comp.iter().sum(),
+                worker_compute_max: comp.iter().cloned().fold(0.0, f64::max),
+                messages,
+            });
+        }
+    }
+    out
+}
+
+/// `T` of each group: the mean frame time of its single-worker frames after the first
+/// (footnote 12), or of frame 1 when a run has only one. Training runs only.
+pub fn single_worker_times(points: &[Point]) -> BTreeMap<String, f64> {
+    let mut acc: BTreeMap<String, (f64, f64, f64, f64)> = BTreeMap::new();
+    for p in points.iter().filter(|p| p.train && p.workers == 1) {
+        let e = acc.entry(p.group.clone()).or_default();
+        if p.frame >= 2 {
+            e.0 += p.seconds;
+            e.1 += 1.0;
+        } else {
+            e.2 += p.seconds;
+            e.3 += 1.0;
+        }
+    }
+    acc.into_iter()
+        .map(|(g, (a, n, b, m))| (g, if n > 0.0 { a / n } else { b / m.max(1.0) }))
+        .collect()
+}
+
+/// Equation 5 fitted as footnote 13 says.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Eq5 {
+    /// The expected value of the per-frame S values, seconds per object.
+    pub s: f64,
+    /// Their standard deviation.
+    pub s_std: f64,
+    /// How many S values (frames ≥ 2 of training runs with P > 1 and coherence < 1).
+    pub n: usize,
+    /// T per group, seconds.
+    pub t: BTreeMap<String, f64>,
+    /// The S values, with the run and frame each came from.
+    pub values: Vec<(String, u32, f64)>,
+}
+
+impl Eq5 {
+    /// Fits S on the training points (frames ≥ 2, P > 1).
+    pub fn fit(points: &[Point]) -> Eq5 {
+        let t = single_worker_times(points);
+        let mut values = Vec::new();
+        for p in points
+            .iter()
+            .filter(|p| p.train && p.workers > 1 && p.frame >= 2)
+        {
+            let Some(&tg) = t.get(&p.group) else { continue };
+            let pp = p.workers as f64;
+            let d = p.objects as f64 * (pp - 1.0) * (1.0 - p.coherence);
+            if d > 0.0 {
+                values.push((p.run.clone(), p.frame, (p.seconds - tg / pp) / d));
+            }
+        }
+        let n = values.len();
+        let s = if n > 0 {
+            values.iter().map(|v| v.2).sum::<f64>() / n as f64
+        } else {
+            0.0
+        };
+        let s_std = if n > 1 {
+            (values.iter().map(|v| (v.2 - s).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+        } else {
+            0.0
+        };
+        Eq5 {
+            s,
+            s_std,
+            n,
+            t,
+            values,
+        }
+    }
+
+    /// Q = T/P + S·Z·(P−1)·(1 − c), for a frame of `group` (None without its T).
+    pub fn predict_for(&self, group: &str, p: f64, z: f64, coherence: f64) -> Option<f64> {
+        let t = *self.t.get(group)?;
+        Some(t / p + self.s * z * (p - 1.0) * (1.0 - coherence))
+    }
+
+    /// The prediction for a measured frame.
+    pub fn predict(&self, pt: &Point) -> Option<f64> {
+        self.predict_for(
+            &pt.group,
+            pt.workers as f64,
+            pt.objects as f64,
+            pt.coherence,
+        )
+    }
+}
+
+/// A straight line `t = α + β·n` (cycles against words) fitted to one message type's
+/// hops.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Hockney {
+    /// The type.
+    pub kind: String,
+    /// Hops fitted.
+    pub hops: u64,
+    /// Cycles per hop at zero words.
+    pub alpha: f64,
+    /// Cycles per word.
+    pub beta: f64,
+    /// The mean words per hop.
+    pub mean_words: f64,
+}
+
+/// Least squares of t on n from the sums; with one length only (no slope to see), β is
+/// `pooled_beta` and α the mean hop time less β·n.
+pub fn hockney_from(s: &TypeStats, pooled_beta: f64) -> Hockney {
+    let n = s.messages as f64;
+    let sw = s.words as f64;
+    let st = s.cycles as f64;
+    let den = n * s.words_sq - sw * sw;
+    let (alpha, beta) = if n >= 2.0 && den > 1e-9 * n * s.words_sq.max(1.0) {
+        let b = (n * s.words_cycles - sw * st) / den;
+        ((st - b * sw) / n, b)
+    } else if n > 0.0 {
+        ((st - pooled_beta * sw) / n, pooled_beta)
+    } else {
+        (0.0, pooled_beta)
+    };
+    Hockney {
+        kind: s.kind.clone(),
+        hops: s.messages,
+        alpha,
+        beta,
+        mean_words: if n > 0.0 { sw / n } else { 0.0 },
+    }
+}
+
+/// The common slope of several types' lines, each with its own intercept (least squares
+/// on the within-type deviations): the cycles a word adds to a hop, whatever the type.
+/// `None` when no type has messages of different lengths.
+pub fn pooled_slope(types: &[&TypeStats]) -> Option<f64> {
+    let (mut num, mut den) = (0.0, 0.0);
+    for s in types {
+        let n = s.messages as f64;
+        if n < 2.0 {
+            continue;
+        }
+        let sw = s.words as f64;
+        num += s.words_cycles - sw * s.cycles as f64 / n;
+        den += s.words_sq - sw * sw / n;
+    }
+    (den > 1e-9).then(|| num / den)
+}
+
+/// The message types a worker waits for, per block and per remote memory.
+pub const CRITICAL: [&str; 4] = ["RQ", "PACK", "REQMEM", "OBJR"];
+
+/// The resource model's parameters.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Resource {
+    /// Card-link cycles per word to the PC (from the traces' IMAGE hops on the card link).
+    pub printer_cycles_per_word: f64,
+    /// Hockney α, β of each message type on comm-port links (from the traces).
+    pub hockney: Vec<Hockney>,
+    /// The common β of the comm-port hops whose lengths vary (`pooled_slope`), cycles
+    /// per word (for comparison: DMA-sent messages move slower than the wire).
+    pub pooled_beta: f64,
+    /// The link's word time, cycles (the β of types whose messages all have one length).
+    pub wire_beta: f64,
+    /// Worker compute cycles per traced pixel, by worker count (training runs).
+    pub cycles_per_pixel: BTreeMap<usize, f64>,
+    /// Busiest ÷ mean worker compute, by worker count (training runs).
+    pub imbalance: BTreeMap<usize, f64>,
+    /// Traced runs the α, β and printer figures come from.
+    pub traced_runs: usize,
+}
+
+/// What the resource model predicts for a frame, term by term (seconds).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Terms {
+    /// Words to the PC × card cycles per word.
+    pub printer: f64,
+    /// The busiest worker's compute.
+    pub compute: f64,
+    /// The messages a worker waits for, per worker.
+    pub messages: f64,
+    /// max(printer, compute + messages).
+    pub total: f64,
+}
+
+fn nearest(m: &BTreeMap<usize, f64>, k: usize) -> Option<f64> {
+    m.iter()
+        .min_by_key(|(x, _)| (x.abs_diff(k), **x))
+        .map(|(_, v)| *v)
+}
+
+impl Resource {
+    /// Derives the parameters: α, β and the printer port's cycles per word from the
+    /// traced training runs, compute per pixel and imbalance from the training frames.
+    pub fn fit(
+        results: &[RunResult],
+        points: &[Point],
+        train: &dyn Fn(&RunResult) -> bool,
+    ) -> Resource {
+        let mut by: BTreeMap<(bool, String), TypeStats> = BTreeMap::new();
+        let mut traced = 0;
+        for r in results.iter().filter(|r| train(r)) {
+            if let Some(t) = &r.trace {
+                traced += 1;
+                for s in &t.types {
+                    by.entry((s.card, s.kind.clone()))
+                        .or_insert_with(|| TypeStats {
+                            kind: s.kind.clone(),
+                            card: s.card,
+                            ..TypeStats::default()
+                        })
+                        .merge(s);
+                }
+            }
+        }
+        // The slope for types whose messages all have one length (no slope to see): the
+        // link's word time, as the runs' reports give it (5 cycles at the default timing).
+        let wire_beta = results
+            .iter()
+            .filter_map(|r| {
+                r.report
+                    .as_ref()?
+                    .pointer("/run/link_word_cycles")?
+                    .as_f64()
+            })
+            .next()
+            .unwrap_or(5.0);
+        let link: Vec<&TypeStats> = by.iter().filter(|((c, _), _)| !c).map(|(_, s)| s).collect();
+        let pooled_beta = pooled_slope(&link).unwrap_or(wire_beta);
+        let hockney = by
+            .iter()
+            .filter(|((card, _), _)| !card)
+            .map(|(_, s)| hockney_from(s, wire_beta))
+            .collect();
+        let printer_cycles_per_word = by
+            .get(&(true, "IMAGE".to_string()))
+            .filter(|s| s.words > 0)
+            .map_or(
+                // No trace: 4 bytes at the nominal rate.
+                4.0 * HZ / crate::pc::card::PRINTER_PORT_BYTES_PER_SECOND as f64,
+                |s| s.cycles as f64 / s.words as f64,
+            );
+        let mut cpp: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
+        let mut imb: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
+        for p in points
+            .iter()
+            .filter(|p| p.train && p.frame >= 2 && p.pixels > 0)
+        {
+            let e = cpp.entry(p.workers).or_default();
+            e.0 += p.worker_compute;
+            e.1 += p.pixels as f64;
+            if p.worker_compute > 0.0 {
+                let i = imb.entry(p.workers).or_default();
+                i.0 += p.worker_compute_max / (p.worker_compute / p.workers as f64);
+                i.1 += 1.0;
+            }
+        }
+        Resource {
+            printer_cycles_per_word,
+            hockney,
+            pooled_beta,
+            wire_beta,
+            cycles_per_pixel: cpp.into_iter().map(|(k, (a, b))| (k, a / b)).collect(),
+            imbalance: imb.into_iter().map(|(k, (a, b))| (k, a / b)).collect(),
+            traced_runs: traced,
+        }
+    }
+
+    fn hop(&self, kind: &str) -> (f64, f64) {
+        self.hockney
+            .iter()
+            .find(|h| h.kind == kind)
+            .map_or((0.0, self.wire_beta), |h| (h.alpha, h.beta))
+    }
+
+    /// The terms for a frame with `p` workers, `pixels` traced, `words_to_pc` words to
+    /// the PC and `messages` (type → (hops, words)).
+    pub fn terms(
+        &self,
+        p: usize,
+        pixels: f64,
+        words_to_pc: f64,
+        messages: &BTreeMap<String, (u64, u64)>,
+    ) -> Option<Terms> {
+        let cpp = nearest(&self.cycles_per_pixel, p)?;
+        let imb = nearest(&self.imbalance, p).unwrap_or(1.0);
+        let pw = p.max(1) as f64;
+        let printer = words_to_pc * self.printer_cycles_per_word / HZ;
+        let compute = cpp * pixels / pw * imb / HZ;
+        let mut msg = 0.0;
+        for k in CRITICAL {
+            if let Some(&(n, w)) = messages.get(k) {
+                let (a, b) = self.hop(k);
+                msg += (a * n as f64 + b * w as f64) / pw;
+            }
+        }
+        let messages = msg / HZ;
+        Some(Terms {
+            printer,
+            compute,
+            messages,
+            total: printer.max(compute + messages),
+        })
+    }
+
+    /// The prediction for a measured frame.
+    pub fn predict(&self, pt: &Point) -> Option<Terms> {
+        self.terms(pt.workers, pt.pixels as f64, pt.words_to_pc, &pt.messages)
+    }
+}
+
+/// Errors of a model on a set of frames.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Errors {
+    /// Frames predicted.
+    pub n: usize,
+    /// Median |predicted − measured| ÷ measured, %.
+    pub median_abs_pct: f64,
+    /// Mean of the same, %.
+    pub mean_abs_pct: f64,
+    /// Largest of the same, %.
+    pub max_abs_pct: f64,
+    /// Root mean square of predicted − measured, seconds.
+    pub rmse: f64,
+}
+
+impl Errors {
+    /// From (measured, predicted) pairs.
+    pub fn of(pairs: &[(f64, f64)]) -> Errors {
+        if pairs.is_empty() {
+            return Errors::default();
+        }
+        let mut pct: Vec<f64> = pairs
+            .iter()
+            .map(|(m, p)| ((p - m) / m).abs() * 100.0)
+            .collect();
+        pct.sort_by(f64::total_cmp);
+        let n = pct.len();
+        let median = if n % 2 == 1 {
+            pct[n / 2]
+        } else {
+            (pct[n / 2 - 1] + pct[n / 2]) / 2.0
+        };
+        Errors {
+            n,
+            median_abs_pct: median,
+            mean_abs_pct: pct.iter().sum::<f64>() / n as f64,
+            max_abs_pct: pct[n - 1],
+            rmse: (pairs.iter().map(|(m, p)| (p - m).powi(2)).sum::<f64>() / n as f64).sqrt(),
+        }
+    }
+}
+
+/// One frame's measured and predicted times.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Residual {
+    /// The run.
+    pub run: String,
+    /// The frame.
+    pub frame: u32,
+    /// Workers.
+    pub workers: usize,
+    /// Training or test.
+    pub train: bool,
+    /// Measured seconds.
+    pub measured: f64,
+    /// Equation 5's prediction.
+    pub eq5: Option<f64>,
+    /// The resource model's prediction, term by term.
+    pub resource: Option<Terms>,
+}
+
+/// A fit and its evaluation (`ppds model fit`'s JSON).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Fit {
+    /// `ppds-model-fit`.
+    pub format: &'static str,
+    /// Result files read.
+    pub runs: usize,
+    /// How runs were split.
+    pub split: String,
+    /// Equation 5.
+    pub eq5: Eq5,
+    /// The resource model.
+    pub resource: Resource,
+    /// Errors on training frames (frames ≥ 2): (Equation 5, resource).
+    pub train_errors: (Errors, Errors),
+    /// Errors on test frames (frames ≥ 2), on the frames both models predict.
+    pub test_errors: (Errors, Errors),
+    /// Every frame.
+    pub residuals: Vec<Residual>,
+}
+
+/// A rule that puts runs in the training set: `key=LIST` clauses joined by `,` … no:
+/// clauses are separated by `;`, values by `,` (`seed=0;workers=1-3`). Keys: `seed`,
+/// `workers`, `speed`, `frames`, `topology`, `scene`, `size`. An empty rule takes every
+/// run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Split {
+    clauses: Vec<(String, Vec<String>)>,
+}
+
+impl Split {
+    /// Parses a rule.
+    ///
+    /// # Errors
+    /// An unknown key or a clause without `=`.
+    pub fn parse(s: &str) -> Result<Split, String> {
+        let mut clauses = Vec::new();
+        for c in s.split(';').map(str::trim).filter(|c| !c.is_empty()) {
+            let (k, v) = c
+                .split_once('=')
+                .ok_or_else(|| format!("--train {c:?}: write KEY=VALUES, for example seed=0"))?;
+            let k = k.trim();
+            if ![
+                "seed", "workers", "speed", "frames", "topology", "scene", "size",
+            ]
+            .contains(&k)
+            {
+                return Err(format!(
+                    "--train: unknown key {k:?} (seed, workers, speed, frames, topology, scene, size)"
+                ));
+            }
+            let vals: Vec<String> = if matches!(k, "seed" | "workers" | "frames") {
+                crate::trace::parse_list(v)
+                    .map_err(|e| format!("--train {k}: {e}"))?
+                    .into_iter()
+                    .map(|x| x.to_string())
+                    .collect()
+            } else {
+                v.split(',').map(|x| x.trim().to_string()).collect()
+            };
+            clauses.push((k.to_string(), vals));
+        }
+        Ok(Split { clauses })
+    }
+
+    /// Whether the rule takes `r`.
+    pub fn takes(&self, r: &RunResult) -> bool {
+        let c = &r.config;
+        self.clauses.iter().all(|(k, vals)| {
+            let v = match k.as_str() {
+                "seed" => c.seed.to_string(),
+                "workers" => c.worker_count().to_string(),
+                "speed" => c.speed.to_string(),
+                "frames" => c.frames.to_string(),
+                "topology" => c.topology_name.clone(),
+                "scene" => c.scene_name(),
+                _ => format!("{}x{}", c.size.0, c.size.1),
+            };
+            vals.iter()
+                .any(|x| x == &v || (k == "speed" && x.parse::<f64>().ok() == Some(c.speed)))
+        })
+    }
+}
+
+/// Fits both models on the runs `split` takes and evaluates them on all.
+pub fn fit(results: &[RunResult], split: &Split, split_text: &str) -> Fit {
+    let train = |r: &RunResult| split.takes(r);
+    let pts = points(results, &train);
+    let eq5 = Eq5::fit(&pts);
+    let resource = Resource::fit(results, &pts, &train);
+    let residuals: Vec<Residual> = pts
+        .iter()
+        .map(|p| Residual {
+            run: p.run.clone(),
+            frame: p.frame,
+            workers: p.workers,
+            train: p.train,
+            measured: p.seconds,
+            eq5: eq5.predict(p),
+            resource: resource.predict(p),
+        })
+        .collect();
+    let errs = |train: bool| {
+        let both: Vec<&Residual> = residuals
+            .iter()
+            .filter(|r| r.train == train && r.frame >= 2 && r.eq5.is_some() && r.resource.is_some())
+            .collect();
+        let a: Vec<(f64, f64)> = both
+            .iter()
+            .map(|r| (r.measured, r.eq5.unwrap_or(0.0)))
+            .collect();
+        let b: Vec<(f64, f64)> = both
+            .iter()
+            .map(|r| (r.measured, r.resource.map_or(0.0, |t| t.total)))
+            .collect();
+        (Errors::of(&a), Errors::of(&b))
+    };
+    Fit {
+        format: "ppds-model-fit",
+        runs: results.len(),
+        split: split_text.to_string(),
+        train_errors: errs(true),
+        test_errors: errs(false),
+        eq5,
+        resource,
+        residuals,
+    }
+}
+
+impl Fit {
+    /// A readable account of the fit.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{} result files; training runs: {}",
+            self.runs,
+            if self.split.is_empty() {
+                "all"
+            } else {
+                &self.split
+            }
+        );
+        let _ = writeln!(
+            s,
+            "\nEquation 5 (thesis §6.1.2): Q = T/P + S·Z·(P−1)·(1 − coherence)"
+        );
+        let _ = writeln!(
+            s,
+            "  S = {:.6} s (expected value of {} per-frame values, footnote 13; sd {:.6}); thesis: 0.1209",
+            self.eq5.s, self.eq5.n, self.eq5.s_std
+        );
+        for (g, t) in &self.eq5.t {
+            let _ = writeln!(s, "  T = {t:.4} s  [{g}]");
+        }
+        let r = &self.resource;
+        let _ = writeln!(
+            s,
+            "\nResource model: Q = max(printer port, worker compute + messages waited for)"
+        );
+        let _ = writeln!(
+            s,
+            "  printer port: {:.1} cycles per word to the PC ({:.0} bytes/s), from {} traced runs",
+            r.printer_cycles_per_word,
+            4.0 * HZ / r.printer_cycles_per_word.max(1e-9),
+            r.traced_runs
+        );
+        let _ = writeln!(
+            s,
+            "  comm-port hops (Hockney t = α + β·n from the traces; β = the wire's {:.0} cycles a word where a type has one length; common slope of the others {:.2}):",
+            r.wire_beta, r.pooled_beta
+        );
+        let _ = writeln!(
+            s,
+            "    {:<10} {:>8} {:>10} {:>8} {:>10}",
+            "type", "hops", "α cycles", "β c/w", "mean words"
+        );
+        for h in &r.hockney {
+            let _ = writeln!(
+                s,
+                "    {:<10} {:>8} {:>10.1} {:>8.2} {:>10.1}",
+                h.kind, h.hops, h.alpha, h.beta, h.mean_words
+            );
+        }
+        for (p, c) in &r.cycles_per_pixel {
+            let _ = writeln!(
+                s,
+                "  P = {p}: {c:.0} worker cycles per pixel, imbalance {:.3}",
+                r.imbalance.get(p).copied().unwrap_or(1.0)
+            );
+        }
+        let e = |s: &mut String, name: &str, (a, b): &(Errors, Errors)| {
+            let _ = writeln!(s, "\n{name} (frames ≥ 2, {} frames):", a.n);
+            for (m, x) in [("Equation 5", a), ("resource", b)] {
+                let _ = writeln!(
+                    s,
+                    "  {m:<11} median |error| {:6.1} %, mean {:6.1} %, max {:6.1} %, RMSE {:.4} s",
+                    x.median_abs_pct, x.mean_abs_pct, x.max_abs_pct, x.rmse
+                );
+            }
+        };
+        e(&mut s, "training frames", &self.train_errors);
+        e(&mut s, "held-out frames", &self.test_errors);
+        s
+    }
+
+    /// The fit as JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+}
+
+/// Reads, fits, and returns the fit (for `ppds model fit`).
+///
+/// # Errors
+/// Unreadable results, a bad split, or no training run with one worker (Equation 5 needs
+/// T).
+pub fn fit_files(paths: &[PathBuf], split: &str) -> Result<(Vec<RunResult>, Fit), String> {
+    let results = read_results(paths)?;
+    let sp = Split::parse(split)?;
+    let f = fit(&results, &sp, split);
+    if f.eq5.t.is_empty() {
+        return Err(
+            "no training run with one worker reached frame 1: Equation 5 needs T (add workers = 1 runs, or widen --train)"
+                .into(),
+        );
+    }
+    let _ = Status::Ok;
+    Ok((results, f))
+}
+
+/// The default output directory of charts.
+pub fn default_chart_dir(first: &Path) -> PathBuf {
+    if first.is_dir() {
+        first.join("charts")
+    } else {
+        first.parent().unwrap_or(Path::new(".")).join("charts")
+    }
+}
