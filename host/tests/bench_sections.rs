@@ -106,3 +106,25 @@ fn bad_bench_files_are_clear_errors() {
     assert_eq!(median(&[4.0, 1.0]), 2.5);
     assert_eq!(median(&[]), 0.0);
 }
+
+#[test]
+fn a_bench_saves_the_file_after_each_section() {
+    use ppds_host::bench::{measure, Section};
+    let mut f = BenchFile::new();
+    let mut saved: Vec<(bool, bool)> = Vec::new();
+    measure(
+        &tiny(),
+        &[Section::Speed, Section::Accuracy],
+        &mut f,
+        &mut |f: &BenchFile| saved.push((f.speed.is_some(), f.accuracy.is_some())),
+    );
+    // The first save already holds the speed section, before accuracy ran.
+    assert_eq!(saved, vec![(true, false), (true, true)]);
+    let s = f.speed.as_ref().unwrap();
+    assert!(
+        s.meta.command.contains("--only speed"),
+        "{}",
+        s.meta.command
+    );
+    assert!(s.meta.seconds > 0.0);
+}

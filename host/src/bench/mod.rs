@@ -349,8 +349,14 @@ fn coherence(_cfg: &Config) -> CoherenceSection {
     }
 }
 
-/// Runs the sections `only` (less `skip`) and merges them into `file`.
-pub fn measure(cfg: &Config, sections: &[Section], file: &mut BenchFile) {
+/// Runs `sections` and merges them into `file`; after each section, `save` gets the
+/// file so far (a long bench that stops keeps what it measured).
+pub fn measure(
+    cfg: &Config,
+    sections: &[Section],
+    file: &mut BenchFile,
+    save: &mut dyn FnMut(&BenchFile),
+) {
     let commit = commit(&cfg.workspace);
     for &s in sections {
         let started = Instant::now();
@@ -399,6 +405,7 @@ pub fn measure(cfg: &Config, sections: &[Section], file: &mut BenchFile) {
                 file.stability = Some(x);
             }
         }
+        save(file);
     }
 }
 
@@ -460,9 +467,14 @@ pub fn command(a: &BenchArgs) -> ExitCode {
             cfg.width, cfg.height, cfg.frames, cfg.runs
         );
     }
-    measure(&cfg, &sections, &mut file);
-    if let Err(e) = std::fs::write(&out, file.to_json() + "\n") {
-        eprintln!("ppds: error: {}: cannot write: {e}", out.display());
+    let mut failed = None;
+    measure(&cfg, &sections, &mut file, &mut |f| {
+        if let Err(e) = std::fs::write(&out, f.to_json() + "\n") {
+            failed = Some(format!("{}: cannot write: {e}", out.display()));
+        }
+    });
+    if let Some(e) = failed {
+        eprintln!("ppds: error: {e}");
         return ExitCode::FAILURE;
     }
     print!("{}", targets::table(&file));

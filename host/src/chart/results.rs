@@ -256,11 +256,16 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                 if let Some(fp) = fastest {
                     let _ = write!(
                         reading,
-                        "The fastest run here (quantum {}) takes {:.2} s against the reference's {:.2} s: the quantum buys at most {:.2}× on this workload, because the workers spend their time computing (the quantum only saves scheduler switches, not arithmetic), so fidelity-speed's 5× is out of reach by the quantum alone.",
+                        "The fastest run here (quantum {}) takes {:.2} s against the reference's {:.2} s: the quantum buys at most {:.2}× on this workload{}",
                         fp.quantum,
                         fp.wall_median,
                         r.wall_median,
-                        if fp.wall_median > 0.0 { r.wall_median / fp.wall_median } else { 0.0 }
+                        if fp.wall_median > 0.0 { r.wall_median / fp.wall_median } else { 0.0 },
+                        if fp.wall_median > 0.0 && r.wall_median / fp.wall_median < 5.0 {
+                            " — below fidelity-speed's 5×: a larger quantum saves scheduler switches, not the emulated arithmetic, memory and link work, which is what the wall time is made of once the switches are few."
+                        } else {
+                            "."
+                        }
                     );
                 }
             }
@@ -315,10 +320,21 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                     "The C40's 40-bit registers give {} dB against f64 ({} pixels differ); IEEE f32 in registers as well as memory gives {} dB ({} pixels, up to {} levels: grazing hits whose t is off by more than ε shadow themselves), and f64 {} dB. ",
                     db(c.psnr_db), c.differing, db(f32p.psnr_db), f32p.differing, f32p.max_diff, db(f64p.psnr_db)
                 );
+                let walls = [c.wall_seconds, f32p.wall_seconds, f64p.wall_seconds];
+                let (lo, hi) = walls
+                    .iter()
+                    .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
                 let _ = write!(
                     r,
-                    "Host time hardly depends on the format on the timed emulator ({:.2} s C40, {:.2} s f32, {:.2} s f64): the bit-exact C40 operations cost little next to the emulation of memory, links and control. ",
-                    c.wall_seconds, f32p.wall_seconds, f64p.wall_seconds
+                    "On the timed emulator the host time is {:.2} s in C40, {:.2} s in f32 and {:.2} s in f64{} ",
+                    c.wall_seconds,
+                    f32p.wall_seconds,
+                    f64p.wall_seconds,
+                    if lo > 0.0 && hi / lo < 1.25 {
+                        ": within 25 % of each other, so the bit-exact C40 operations cost little next to the emulation of memory, links and control."
+                    } else {
+                        "."
+                    }
                 );
             }
             if let (Some(fc), Some(ff)) = (get("c40", "functional"), get("f64", "functional")) {
@@ -403,12 +419,14 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                 .map(|p| 100.0 * base / (3.0 * p.mean_later_seconds.max(1e-12)));
             let _ = writeln!(
                 o,
-                "**Reading.** The emulated runs are full re-renders (coherence is not in the firmware yet), while the thesis's \
-                 Figure 28 averaged frames 2–10 *with* coherence; so the emulated curve is the upper one, and the comparison \
-                 is of shape, not of height. The emulated parallel efficiency on three workers is {}; where it falls short the \
-                 printer-port column shows why: a full 640×480 grey frame is 1.23 MB of 32-bit pixel words, 7.4 s at 166 KB/s, \
-                 a floor the workers cannot beat however many there are.",
-                eff3.map_or("not measured".into(), |e| format!("{e:.0} % (thesis: 92 %)"))
+                "**Reading.** The emulated runs are full re-renders (the bench's runs use no coherence), while the thesis's \
+                 Figure 28 averaged frames 2–10 *with* coherence; so the comparison is of shape, not of height. The emulated \
+                 parallel efficiency on three workers is {}. The printer-port column is the share of each frame the 166 KB/s \
+                 port is busy: a full grey frame is 4 bytes per pixel ({:.2} MB, {:.2} s at 166 KB/s at this size), a floor \
+                 that more workers cannot lower.",
+                eff3.map_or("not measured".into(), |e| format!("{e:.0} % (thesis: 92 %)")),
+                a.workload.width as f64 * a.workload.height as f64 * 4.0 / 1e6,
+                a.workload.width as f64 * a.workload.height as f64 * 4.0 / 166_000.0
             );
         }
         None => {
@@ -487,15 +505,21 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                  bookkeeping around each pixel. The emulated frame is {:.2}× the thesis's T. Two caveats make the ratio \
                  soft: (1) by the thesis's Equation 4 and Figure 28, T is the one-processor *average per frame of the \
                  coherent animation* (Q(3) = T/(3·0.92) = 3.08 s matches its \"3 seconds\" average with coherence), \
-                 not a full re-render; a full frame would then have taken about {}× longer on the board, which puts the \
-                 emulated full frame at {:.2}× the board's; (2) the emulated frame is compute-bound ({:.2} s of compute \
-                 against the {:.2} s printer-port floor), so the ratio is the cost table's, not the link's. Either way the \
-                 emulator is within the same order as the board, charging a plausible C40 instruction count.",
+                 not a full re-render; if the thesis's {}× reduction applies to T, a full frame took about {:.0} s on the \
+                 board, and the emulated full frame is {:.2}× that; (2) the emulated frame is {} ({:.2} s of worker compute \
+                 against the {:.2} s printer-port floor){}",
                 c.ratio,
                 thesis::REDUCTION,
+                thesis::T * thesis::REDUCTION,
                 c.one_worker_frame_seconds / (thesis::T * thesis::REDUCTION),
+                if c.one_worker_compute_seconds > c.printer_port_seconds { "compute-bound" } else { "bound by the printer port" },
                 c.one_worker_compute_seconds,
-                c.printer_port_seconds
+                c.printer_port_seconds,
+                if c.one_worker_compute_seconds > c.printer_port_seconds {
+                    ", so the ratio is the cost table's, not the link's."
+                } else {
+                    "."
+                }
             );
         }
         None => {
@@ -667,13 +691,52 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                 "newton-raphson.svg",
                 "Newton-Raphson chart",
             );
-            let _ = writeln!(
-                o,
-                "**Reading.** Each step doubles the correct bits from the seed's 8. In C40 arithmetic two steps reach the \
-                 limit MPYF's truncation sets (about 31 bits before RND, within about half a single ulp after it) and a third \
-                 buys nothing — which is why the runtime stops at two (17 and 20 cycles). In f64 the same iteration goes on \
-                 doubling to 53 bits at three steps: the ceiling is the C40's multiplier, not the method.\n"
-            );
+            let bits = |op: &str, f64col: bool| -> Vec<f64> {
+                (0..=3)
+                    .filter_map(|k| {
+                        st.nr.iter().find(|r| r.op == op && r.steps == k).map(|r| {
+                            if f64col {
+                                r.f64_bits
+                            } else {
+                                r.c40_bits
+                            }
+                        })
+                    })
+                    .collect()
+            };
+            let show = |v: &[f64]| {
+                v.iter()
+                    .map(|b| format!("{b:.1}"))
+                    .collect::<Vec<_>>()
+                    .join(" → ")
+            };
+            let mut r = String::from("**Reading.** Correct bits after 0, 1, 2, 3 steps — ");
+            for op in ["a/b", "1/b", "sqrt"] {
+                let _ = write!(
+                    r,
+                    "{op}: C40 {}, f64 {}; ",
+                    show(&bits(op, false)),
+                    show(&bits(op, true))
+                );
+            }
+            let c = bits("a/b", false);
+            let f = bits("a/b", true);
+            if c.len() == 4 && f.len() == 4 {
+                if (c[3] - c[2]).abs() < 1.0 && f[3] > c[3] + 5.0 {
+                    let _ = write!(
+                        r,
+                        "each step roughly doubles the bits from the seed's 8 until the C40 stops at about {:.0} bits after two \
+                         steps: a third buys nothing there (which is why the runtime stops at two, 17 and 20 cycles), while the \
+                         same iteration in f64 goes on to {:.0} bits — the ceiling is the C40's truncating multiplier and the \
+                         final RND to single precision, not the method.",
+                        c[2], f[3]
+                    );
+                } else {
+                    let _ = write!(r, "see the table for where each format stops improving.");
+                }
+            }
+            let _ = writeln!(o, "{r}\n");
+
             let _ = writeln!(
                 o,
                 "### Ray-sphere intersection far away and at grazing angles\n"
@@ -767,20 +830,49 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                 );
             }
             chart_link(&mut o, charts, dir, "acne.svg", "shadow acne chart");
-            let at = |sc: &str, e: f64| st.acne.iter().find(|r| r.scalar == sc && r.epsilon == e);
-            let _ = writeln!(
-                o,
-                "**Reading.** With ε = 0 every format shadows itself somewhere ({} / {} / {} pixels off in C40 / f32 / f64). \
-                 The C40 needs ε of the order of its hit-point error at thesis-20's distances and is clean at the default \
-                 1e-4 ({} pixels off); f32 still shows acne at 1e-4 ({} pixels) because its 24-bit registers leave t errors of \
-                 about 1e-3 at grazing hits; f64 is clean from 1e-7 on. Large ε starts to cut real shadows and reflections \
-                 between spheres that are close (thesis-20's spheres are at least 3.5 apart, so only the largest values show it).",
-                at("c40", 0.0).map_or("?".into(), |r| r.differing.to_string()),
-                at("f32", 0.0).map_or("?".into(), |r| r.differing.to_string()),
-                at("f64", 0.0).map_or("?".into(), |r| r.differing.to_string()),
-                at("c40", 1e-4).map_or("?".into(), |r| r.differing.to_string()),
-                at("f32", 1e-4).map_or("?".into(), |r| r.differing.to_string())
+            let mut r = String::from("**Reading.** ");
+            for sc in ["c40", "f32", "f64"] {
+                let rows: Vec<_> = st.acne.iter().filter(|x| x.scalar == sc).collect();
+                if rows.is_empty() {
+                    continue;
+                }
+                let min = rows.iter().map(|x| x.differing).min().unwrap_or(0);
+                let first_min = rows.iter().find(|x| x.differing == min).map(|x| x.epsilon);
+                let zero = rows.iter().find(|x| x.epsilon == 0.0);
+                let def = rows.iter().find(|x| x.epsilon == 1e-4);
+                let _ = write!(
+                    r,
+                    "{sc}: {} pixels off at ε = 0 ({} darker), {} at the default 1e-4, fewest ({min}) from ε = {}. ",
+                    zero.map_or("?".into(), |x| x.differing.to_string()),
+                    zero.map_or("?".into(), |x| x.darker.to_string()),
+                    def.map_or("?".into(), |x| x.differing.to_string()),
+                    first_min.map_or("?".into(), |e| format!("{e:e}"))
+                );
+            }
+            let _ = write!(
+                r,
+                "Acne shows as pixels darker than the reference: a hit point that lands inside its sphere by more than ε \
+                 finds its own sphere on the shadow ray. The pixels that stay off at every ε are not acne but the \
+                 format's other rounding (grazing hits that move across a pixel edge, highlights). "
             );
+            let f = |e: f64| {
+                st.acne
+                    .iter()
+                    .find(|x| x.scalar == "f64" && x.epsilon == e)
+                    .map(|x| x.differing)
+            };
+            if let (Some(big), Some(def)) = (f(0.1), f(1e-4)) {
+                let _ = write!(
+                    r,
+                    "In f64, ε = 0.1 gives {big} pixels off against {def} at 1e-4: {}",
+                    if big <= def {
+                        "a large ε cuts no real shadow or reflection here (thesis-20's spheres are at least 3.5 apart)."
+                    } else {
+                        "a large ε starts to cut real shadows and reflections."
+                    }
+                );
+            }
+            let _ = writeln!(o, "{r}");
             if !st.errors.is_empty() {
                 let _ = writeln!(o, "\nErrors: {}", st.errors.join("; "));
             }
