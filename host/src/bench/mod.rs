@@ -138,7 +138,7 @@ pub struct BenchArgs {
     /// The scheduler quanta of the fidelity sweep, cycles (the reference
     /// c40_sim::WORD_TIME and the default quantum are always added).
     #[arg(long, value_name = "LIST", value_parser = parse_quanta,
-          default_value = "5,20,100,500,2000,10000")]
+          default_value = DEFAULT_QUANTA)]
     pub quanta: List<u64>,
     /// Image size of the thesis-20 runs [default: 640x480, quick 160x120].
     #[arg(long, value_name = "WxH", value_parser = crate::bench::parse_size)]
@@ -161,6 +161,10 @@ pub struct BenchArgs {
     #[arg(long, short)]
     pub quiet: bool,
 }
+
+/// The fidelity sweep's quanta when `--quanta` is not given: from the reference (one
+/// comm-port word) to far beyond the default.
+pub const DEFAULT_QUANTA: &str = "5,50,500,2000,10000,100000,1000000";
 
 /// `WxH`, both sides 1 to 4096.
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -318,7 +322,8 @@ pub fn now_utc() -> String {
     )
 }
 
-/// The command that re-measures `section` as `cfg` did.
+/// The command that re-measures `section` as `cfg` did: every option that differs from
+/// its default is written out.
 pub fn section_command(section: Section, cfg: &Config) -> String {
     let mut c = format!(
         "cargo run --release -p ppds-host -- bench --only {}",
@@ -326,6 +331,27 @@ pub fn section_command(section: Section, cfg: &Config) -> String {
     );
     if cfg.quick {
         c += " --quick";
+    }
+    let (size, frames, runs) = if cfg.quick {
+        ((160, 120), 3, 1)
+    } else {
+        ((640, 480), 10, 3)
+    };
+    if (cfg.width, cfg.height) != size {
+        c += &format!(" --size {}x{}", cfg.width, cfg.height);
+    }
+    if cfg.frames != frames {
+        c += &format!(" --frames {}", cfg.frames);
+    }
+    if cfg.runs != runs {
+        c += &format!(" --runs {}", cfg.runs);
+    }
+    let default_quanta = parse_quanta(DEFAULT_QUANTA)
+        .map(|l| l.0)
+        .unwrap_or_default();
+    if section == Section::Speed && cfg.quanta != default_quanta {
+        let q: Vec<String> = cfg.quanta.iter().map(u64::to_string).collect();
+        c += &format!(" --quanta {}", q.join(","));
     }
     c
 }
@@ -499,6 +525,36 @@ mod tests {
         assert!(parse_quanta("5,x").unwrap_err().contains("not a quantum"));
         assert!(parse_size("0x10").is_err());
         assert_eq!(parse_size("64x48"), Ok((64, 48)));
+        assert!(parse_quanta(DEFAULT_QUANTA).is_ok());
+    }
+
+    #[test]
+    fn the_recorded_command_names_every_option_that_is_not_the_default() {
+        let mut cfg = Config {
+            quick: false,
+            runs: 3,
+            width: 640,
+            height: 480,
+            frames: 10,
+            quanta: parse_quanta(DEFAULT_QUANTA).unwrap().0,
+            workspace: PathBuf::from("."),
+            cargo: PathBuf::from("cargo"),
+            progress: false,
+        };
+        assert_eq!(
+            section_command(Section::Speed, &cfg),
+            "cargo run --release -p ppds-host -- bench --only speed"
+        );
+        cfg.frames = 3;
+        cfg.runs = 2;
+        cfg.width = 320;
+        cfg.height = 240;
+        cfg.quanta = vec![5, 2000];
+        assert_eq!(
+            section_command(Section::Speed, &cfg),
+            "cargo run --release -p ppds-host -- bench --only speed --size 320x240 --frames 3 --runs 2 --quanta 5,2000"
+        );
+        assert!(!section_command(Section::Memory, &cfg).contains("--quanta"));
     }
 
     #[test]
