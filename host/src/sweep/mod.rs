@@ -97,6 +97,7 @@ impl TopologyChoice {
             "auto" => TopologyChoice::Auto,
             "grid3d" => TopologyChoice::Grid3d,
             "grid2d" => TopologyChoice::Grid2d,
+            _ if ppds_workers(s).is_some() => TopologyChoice::Named(s.to_string()),
             _ if s.ends_with(".toml") => {
                 let p = dir.join(s);
                 if !p.is_file() {
@@ -106,11 +107,24 @@ impl TopologyChoice {
             }
             _ => {
                 topology::generate(s).map_err(|e| {
-                    format!("topology {s:?}: {e} (use auto, grid3d, grid2d, a generator name such as grid-3x3x3-centre, or a .toml file)")
+                    format!("topology {s:?}: {e} (use auto, grid3d, grid2d, ppds-1w, ppds-2w, a generator name such as ppds or grid-3x3x3-centre, or a .toml file)")
                 })?;
                 TopologyChoice::Named(s.to_string())
             }
         })
+    }
+}
+
+/// `ppds-1w` → 1, `ppds-2w` → 2, `ppds-3w` → 3: the PPDS with some of its workers, as
+/// `ppds run --nodes N` wires them (so a `[vary] topology` list can hold the PPDS with
+/// 1 to 3 workers beside the grids).
+pub fn ppds_workers(name: &str) -> Option<u32> {
+    let n = name.strip_prefix("ppds-")?.strip_suffix('w')?;
+    match n {
+        "1" => Some(1),
+        "2" => Some(2),
+        "3" => Some(3),
+        _ => None,
     }
 }
 
@@ -260,7 +274,10 @@ impl RunConfig {
                 let (w, h) = square_sides(n);
                 topology::grid2d(w, h, self.root.at()).map_err(|e| e.to_string())
             }
-            TopologyChoice::Named(s) => topology::generate(s).map_err(|e| e.to_string()),
+            TopologyChoice::Named(s) => match ppds_workers(s) {
+                Some(w) => run::topology_for_workers(w).map_err(|e| e.to_string()),
+                None => topology::generate(s).map_err(|e| e.to_string()),
+            },
             TopologyChoice::File(p) => Topology::from_file(p).map_err(|e| e.to_string()),
         }
     }
@@ -489,6 +506,7 @@ pub fn run_options(
             (Some(c.workers.unwrap_or(3)), None)
         }
         TopologyChoice::File(p) => (None, Some(p.clone())),
+        TopologyChoice::Named(s) if ppds_workers(s).is_some() => (ppds_workers(s), None),
         _ => {
             let t = c.build_topology()?;
             let p = dir.join("topologies").join(format!("{}.toml", t.name()));
@@ -907,6 +925,31 @@ mod tests {
         assert_eq!(square_sides(9), (3, 3));
         assert_eq!(square_sides(12), (4, 3));
         assert_eq!(square_sides(7), (7, 1));
+    }
+
+    #[test]
+    fn ppds_with_fewer_workers() {
+        assert_eq!(ppds_workers("ppds-1w"), Some(1));
+        assert_eq!(ppds_workers("ppds-3w"), Some(3));
+        assert_eq!(ppds_workers("ppds-4w"), None);
+        assert_eq!(ppds_workers("ppds"), None);
+        for (name, nodes, topo) in [
+            ("ppds-1w", 2, "ppds-1w"),
+            ("ppds-2w", 3, "ppds-2w"),
+            ("ppds-3w", 4, "ppds"),
+        ] {
+            let mut c = RunConfig {
+                topology: TopologyChoice::parse(name, Path::new(".")).unwrap(),
+                ..RunConfig::default()
+            };
+            resolve_topology(&mut c).unwrap();
+            assert_eq!((c.nodes, c.topology_name.as_str()), (nodes, topo));
+            let o = run_options(&c, Path::new("/nonexistent"), None).unwrap();
+            assert_eq!(
+                (o.workers, o.topology.is_none()),
+                (Some(nodes as u32 - 1), true)
+            );
+        }
     }
 
     #[test]
