@@ -110,6 +110,7 @@ fn sample() -> BenchFile {
     f.coherence = Some(CoherenceSection {
         meta: meta("ppds bench --only coherence"),
         status: "not measurable yet".into(),
+        ..CoherenceSection::default()
     });
     f.stability = Some(StabilitySection {
         meta: meta("ppds bench --only stability"),

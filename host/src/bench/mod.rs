@@ -372,6 +372,7 @@ fn coherence(_cfg: &Config) -> CoherenceSection {
     CoherenceSection {
         meta: Meta::default(),
         status: "not measurable yet: ppds run has no coherence option (issue 6: the firmware's motion picture coherence is being written), so frames 2-10 are full re-renders".into(),
+        ..CoherenceSection::default()
     }
 }
 

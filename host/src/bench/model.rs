@@ -99,6 +99,16 @@ pub struct SpeedSection {
     pub functional_wall_median: f64,
     /// Per run: wall(timed, C40, default quantum) ÷ wall(functional, f64).
     pub overhead_pairs: Vec<f64>,
+    /// Frames of the functional runs and of the timed runs paired with them: the
+    /// workload's, or 1 when the functional backend cannot run the animation (the pair
+    /// is then frame 1 on both, run back to back).
+    #[serde(default)]
+    pub overhead_frames: u32,
+    /// Wall seconds of the timed runs (C40, default quantum) paired with the functional
+    /// runs when those ran fewer frames than the sweep (else empty: the sweep's runs at
+    /// the default quantum are the pairs).
+    #[serde(default)]
+    pub overhead_timed_wall_seconds: Vec<f64>,
     /// Failed runs (configuration and error), if any.
     pub errors: Vec<String>,
 }
@@ -181,6 +191,85 @@ pub struct AccuracySection {
     pub errors: Vec<String>,
 }
 
+/// One frame of a coherence run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CoherenceFrame {
+    /// Emulated seconds of the frame.
+    pub seconds: f64,
+    /// Pixels re-traced (all of them in a full re-render).
+    pub retraced: u64,
+    /// Frame-to-frame coherence as the thesis defines it (§6.1): pixels not tagged for
+    /// recomputation ÷ all pixels (0 for a full re-render).
+    pub coherence: f64,
+    /// Pixels that differ from the ground truth (the frame fully re-rendered with the
+    /// same arithmetic, or the reference renderer: the section says which).
+    pub differing: usize,
+    /// The largest difference, grey levels.
+    pub max_diff: u8,
+    /// PSNR against the ground truth, dB (`null` when identical).
+    pub psnr_db: Option<f64>,
+}
+
+/// One animation run of the coherence section.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CoherenceRun {
+    /// `full` (re-render every frame), `coherence` (the thesis's method), `local-first`
+    /// (with the thesis's remote-space shortcut), or another variant's name.
+    pub mode: String,
+    /// Motion speed, scene units per frame.
+    pub speed: f64,
+    /// Moving objects (the scene's count when all move).
+    pub moving: u32,
+    /// Worker nodes.
+    #[serde(default)]
+    pub workers: u32,
+    /// Each frame, in order (frame 1 first).
+    pub frames: Vec<CoherenceFrame>,
+    /// Wall seconds of the run.
+    pub wall_seconds: f64,
+}
+
+impl CoherenceRun {
+    /// Emulated seconds of frames 2… (the frames coherence can speed up).
+    pub fn later_seconds(&self) -> f64 {
+        self.frames.iter().skip(1).map(|f| f.seconds).sum()
+    }
+
+    /// Mean emulated seconds of frames 2… (the thesis's Figure 28 and 31 average).
+    pub fn mean_later_seconds(&self) -> f64 {
+        let n = self.frames.len().saturating_sub(1);
+        if n == 0 {
+            0.0
+        } else {
+            self.later_seconds() / n as f64
+        }
+    }
+
+    /// Mean pixels differing from the ground truth over frames 2….
+    pub fn mean_later_differing(&self) -> f64 {
+        let n = self.frames.len().saturating_sub(1);
+        if n == 0 {
+            0.0
+        } else {
+            self.frames
+                .iter()
+                .skip(1)
+                .map(|f| f.differing as f64)
+                .sum::<f64>()
+                / n as f64
+        }
+    }
+
+    /// The worst (lowest) PSNR of frames 2…, dB (`None` when every frame is identical).
+    pub fn worst_later_psnr(&self) -> Option<f64> {
+        self.frames
+            .iter()
+            .skip(1)
+            .filter_map(|f| f.psnr_db)
+            .fold(None, |a: Option<f64>, x| Some(a.map_or(x, |a| a.min(x))))
+    }
+}
+
 /// Coherence: speed-up against image error, when the firmware and `ppds run` have it.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct CoherenceSection {
@@ -188,6 +277,30 @@ pub struct CoherenceSection {
     pub meta: Meta,
     /// `measured` or why not.
     pub status: String,
+    /// What ran (frames, size; each run gives its own speed, moving count and mode).
+    #[serde(default)]
+    pub workload: Workload,
+    /// What the runs' pixel errors are measured against (for example "the full
+    /// re-render of the same frame, C40").
+    #[serde(default)]
+    pub ground_truth: String,
+    /// The runs: full re-render and the coherence variants at speed 1 and 5 (Figures
+    /// 26–27, 30), and at several moving counts (Figure 31).
+    #[serde(default)]
+    pub runs: Vec<CoherenceRun>,
+    /// Failed runs, if any.
+    #[serde(default)]
+    pub errors: Vec<String>,
+}
+
+impl CoherenceSection {
+    /// The run of `mode` at `speed` with the most moving objects (all of them).
+    pub fn run(&self, mode: &str, speed: f64) -> Option<&CoherenceRun> {
+        self.runs
+            .iter()
+            .filter(|r| r.mode == mode && (r.speed - speed).abs() < 1e-9)
+            .max_by_key(|r| r.moving)
+    }
 }
 
 /// Peak memory of a traced run.

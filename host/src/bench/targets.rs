@@ -44,6 +44,29 @@ pub fn largest_within(s: &SpeedSection, pct: f64) -> Option<&QuantumPoint> {
         .max_by_key(|p| p.quantum)
 }
 
+/// speed-overhead: `(ratio, timed wall, functional wall, frames)` — the timed runs at the
+/// default quantum against the functional runs, medians, over the frames both ran.
+pub fn overhead(s: &SpeedSection) -> Option<(f64, f64, f64, u32)> {
+    let timed = if s.overhead_timed_wall_seconds.is_empty() {
+        point(s, s.default_quantum).map_or(0.0, |p| p.wall_median)
+    } else {
+        median(&s.overhead_timed_wall_seconds)
+    };
+    let frames = if s.overhead_frames == 0 {
+        s.workload.frames
+    } else {
+        s.overhead_frames
+    };
+    (timed > 0.0 && s.functional_wall_median > 0.0).then(|| {
+        (
+            timed / s.functional_wall_median,
+            timed,
+            s.functional_wall_median,
+            frames,
+        )
+    })
+}
+
 fn cmd(meta_cmd: &str, fallback: &str) -> String {
     if meta_cmd.is_empty() {
         fallback.to_string()
@@ -106,18 +129,20 @@ pub fn rows(f: &BenchFile) -> Vec<TargetRow> {
                     &speed_cmd,
                 )),
             }
-            match def.filter(|p| p.wall_median > 0.0 && s.functional_wall_median > 0.0) {
-                Some(p) => {
-                    let r = p.wall_median / s.functional_wall_median;
+            match overhead(s) {
+                Some((r, timed_wall, fwall, frames)) => {
                     v.push(TargetRow {
                         id: "speed-overhead",
                         what:
                             "wall(timed emulator, C40) ÷ wall(functional backend, f64), thesis-20",
                         target: "≤ 5",
                         figure: format!(
-                            "{r:.2} ({:.2} s ÷ {:.2} s; per-run pairs median {:.2})",
-                            p.wall_median,
-                            s.functional_wall_median,
+                            "{r:.2} ({timed_wall:.2} s ÷ {fwall:.2} s, {frames} frame(s){}; per-run pairs median {:.2})",
+                            if frames != s.workload.frames {
+                                " — the functional backend fails on the later frames"
+                            } else {
+                                ""
+                            },
                             median(&s.overhead_pairs)
                         ),
                         met: Some(r <= 5.0),
@@ -331,15 +356,39 @@ pub fn rows(f: &BenchFile) -> Vec<TargetRow> {
         .coherence
         .as_ref()
         .map_or(format!("{base} coherence"), |s| cmd(&s.meta.command, ""));
-    v.push(none(
-        "coherence-speedup",
-        "emulated time of frames 2–10, coherence on vs full re-render, speed 1",
-        "≥ 15×, pixel error reported",
-        f.coherence
-            .as_ref()
-            .map_or("not measured", |c| c.status.as_str()),
-        &coh_cmd,
-    ));
+    let measured = f.coherence.as_ref().and_then(|c| {
+        let full = c.run("full", 1.0)?;
+        let on = c.run("coherence", 1.0)?;
+        let t = on.later_seconds();
+        (t > 0.0).then(|| (full.later_seconds() / t, full, on))
+    });
+    match measured {
+        Some((x, full, on)) => v.push(TargetRow {
+            id: "coherence-speedup",
+            what: "emulated time of frames 2–10, coherence on vs full re-render, speed 1",
+            target: "≥ 15×, pixel error reported",
+            figure: format!(
+                "{x:.2}× ({:.2} s ÷ {:.2} s, frames 2–{}); {:.0} pixels per frame differ from the ground truth (worst frame {})",
+                full.later_seconds(),
+                on.later_seconds(),
+                on.frames.len(),
+                on.mean_later_differing(),
+                on.worst_later_psnr()
+                    .map_or("identical".into(), |p| format!("{p:.1} dB"))
+            ),
+            met: Some(x >= 15.0),
+            command: coh_cmd,
+        }),
+        None => v.push(none(
+            "coherence-speedup",
+            "emulated time of frames 2–10, coherence on vs full re-render, speed 1",
+            "≥ 15×, pixel error reported",
+            f.coherence
+                .as_ref()
+                .map_or("not measured", |c| c.status.as_str()),
+            &coh_cmd,
+        )),
+    }
     // memory
     let mem_cmd = f
         .memory

@@ -52,29 +52,62 @@ pub fn speed(cfg: &Config) -> SpeedSection {
         .collect();
     let mut functional = Vec::new();
     let mut pairs = Vec::new();
+    let mut paired_timed = Vec::new();
     let mut errors = Vec::new();
     let total = cfg.runs * (quanta.len() + 1);
     let mut done = 0;
+    // The functional runs' frames: the workload's, unless the functional backend fails
+    // on the animation; then frame 1, paired with a timed frame-1 run right after it.
+    let mut overhead_frames = cfg.frames;
     for round in 0..cfg.runs {
-        let mut o = options(cfg, 3, cfg.frames);
-        o.backend = Backend::Functional;
-        o.scalar = ScalarKind::F64;
-        let f = go(&o, "functional f64");
+        let mut fwall = None;
+        loop {
+            let mut o = options(cfg, 3, overhead_frames);
+            o.backend = Backend::Functional;
+            o.scalar = ScalarKind::F64;
+            match go(&o, &format!("functional f64, {overhead_frames} frame(s)")) {
+                Ok(s) => {
+                    let w = s.report.host.wall_seconds;
+                    cfg.say(&format!(
+                        "[speed {}/{total}] functional f64, {overhead_frames} frame(s): wall {w:.2} s",
+                        done + 1
+                    ));
+                    functional.push(w);
+                    fwall = Some(w);
+                }
+                Err(e) if overhead_frames > 1 => {
+                    errors.push(format!(
+                        "{e} — the overhead pairs are measured on frame 1 instead"
+                    ));
+                    overhead_frames = 1;
+                    continue;
+                }
+                Err(e) => errors.push(e),
+            }
+            break;
+        }
         done += 1;
-        let fwall = match f {
-            Ok(s) => {
-                cfg.say(&format!(
-                    "[speed {done}/{total}] functional f64: wall {:.2} s",
-                    s.report.host.wall_seconds
-                ));
-                functional.push(s.report.host.wall_seconds);
-                Some(s.report.host.wall_seconds)
+        if overhead_frames != cfg.frames {
+            if let Some(fw) = fwall {
+                let mut o = options(cfg, 3, overhead_frames);
+                o.quantum = Some(default);
+                match go(&o, "timed c40, frame 1 (overhead pair)") {
+                    Ok(s) => {
+                        let w = s.report.host.wall_seconds;
+                        cfg.say(&format!(
+                            "[speed] timed c40 quantum {default}, {overhead_frames} frame(s) (overhead pair): wall {w:.2} s, ratio {:.2}",
+                            w / fw.max(1e-9)
+                        ));
+                        paired_timed.push(w);
+                        if fw > 0.0 {
+                            pairs.push(w / fw);
+                        }
+                    }
+                    Err(e) => errors.push(e),
+                }
             }
-            Err(e) => {
-                errors.push(e);
-                None
-            }
-        };
+        }
+        let fwall = fwall.filter(|_| overhead_frames == cfg.frames);
         for &q in &order {
             let mut o = options(cfg, 3, cfg.frames);
             o.quantum = Some(q);
@@ -154,6 +187,8 @@ pub fn speed(cfg: &Config) -> SpeedSection {
         functional_wall_median: median(&functional),
         functional_wall_seconds: functional,
         overhead_pairs: pairs,
+        overhead_frames,
+        overhead_timed_wall_seconds: paired_timed,
         errors,
     }
 }

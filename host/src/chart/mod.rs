@@ -5,6 +5,7 @@
 //! and date) in its footer. Charts whose data the file does not have are not drawn; the
 //! results page says why.
 
+pub mod coherence;
 pub mod plot;
 pub mod results;
 
@@ -119,7 +120,8 @@ pub fn charts(f: &BenchFile, input: &Path) -> Vec<Named> {
             })
             .collect();
         let mut all = vec![series];
-        if s.functional_wall_median > 0.0 {
+        let same_frames = s.overhead_frames == 0 || s.overhead_frames == s.workload.frames;
+        if s.functional_wall_median > 0.0 && same_frames {
             all.push(Series::new(
                 "functional backend, f64 (untimed: no error to plot, shown at 1e-4)",
                 vec![(s.functional_wall_median, 1e-4)],
@@ -249,7 +251,16 @@ pub fn charts(f: &BenchFile, input: &Path) -> Vec<Named> {
                     footer: footer(input, "accuracy", &a.meta),
                 },
             });
-            if let Some(p3) = a.processors.iter().find(|p| p.workers == 3) {
+            let coherent_frames = f
+                .coherence
+                .as_ref()
+                .is_some_and(|c| c.run(coherence::FULL, 1.0).is_some());
+            if let Some(p3) = a
+                .processors
+                .iter()
+                .find(|p| p.workers == 3)
+                .filter(|_| !coherent_frames)
+            {
                 let pts: Vec<(f64, f64)> = p3
                     .frame_seconds
                     .iter()
@@ -281,6 +292,9 @@ pub fn charts(f: &BenchFile, input: &Path) -> Vec<Named> {
                 });
             }
         }
+    }
+    if let Some(c) = &f.coherence {
+        v.extend(coherence::charts(c, input));
     }
     if let Some(st) = &f.stability {
         if !st.nr.is_empty() {

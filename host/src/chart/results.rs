@@ -198,16 +198,29 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                     }
                 );
             }
-            let _ = writeln!(
-                o,
-                "| functional, f64 | — (untimed) | {:.2} | — | — | — | {:.2} |",
-                s.functional_wall_median,
-                if refw > 0.0 {
-                    s.functional_wall_median / refw
-                } else {
-                    0.0
+            match targets::overhead(s) {
+                Some((r, timed, fwall, frames)) if frames != s.workload.frames => {
+                    let _ = writeln!(
+                        o,
+                        "\nspeed-overhead is measured on {frames} frame(s): the functional backend does not run the later \
+                         frames of the animation (the error is below), so each round pairs a functional f64 run of frame 1 \
+                         with a timed C40 run of frame 1 at the default quantum, back to back: {fwall:.2} s functional, \
+                         {timed:.2} s timed (medians), ratio {r:.2}."
+                    );
                 }
-            );
+                _ => {
+                    let _ = writeln!(
+                        o,
+                        "| functional, f64 | — (untimed) | {:.2} | — | — | — | {:.2} |",
+                        s.functional_wall_median,
+                        if refw > 0.0 {
+                            s.functional_wall_median / refw
+                        } else {
+                            0.0
+                        }
+                    );
+                }
+            }
             if !s.errors.is_empty() {
                 let _ = writeln!(o, "\nErrors: {}", s.errors.join("; "));
             }
@@ -220,7 +233,7 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                     reading,
                     "At the default quantum the emulator runs at {:.2}× real time (target 10×) and costs {:.2}× the functional backend's wall time (target ≤ 5×). ",
                     d.real_time_factor,
-                    if s.functional_wall_median > 0.0 { d.wall_median / s.functional_wall_median } else { 0.0 }
+                    targets::overhead(s).map_or(0.0, |o| o.0)
                 );
                 match within {
                     Some(w) if w.quantum > r.quantum => {
@@ -436,40 +449,125 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
 
     // Figures 26-27.
     let _ = writeln!(o, "\n## Per-frame times (the thesis's Figures 26 and 27)\n");
-    chart_link(
-        &mut o,
-        charts,
-        dir,
-        "fig26-27-frames.svg",
-        "Figures 26-27 re-made",
-    );
-    let _ = writeln!(
-        o,
-        "Figures 26 and 27 plot each frame's time with and without coherence at speed 1 and 5. The thesis's text gives \
-         the average with coherence at speed 1, about {} s per frame (§6.2.1), and the overall reduction, about {}× \
-         (§6.2.5). The emulated series is the full re-render on 3 workers (frame 1 includes loading the scene); \
-         the coherence series and speed 5 need the coherence firmware and are **not measurable yet**.",
-        thesis::AVERAGE_WITH_COHERENCE,
-        thesis::REDUCTION
-    );
+    let coh = f.coherence.as_ref().filter(|c| !c.runs.is_empty());
+    match coh {
+        Some(c) => {
+            let _ = writeln!(o, "{}\n", meta_line(&c.meta));
+            chart_link(&mut o, charts, dir, "fig26-speed1.svg", "Figure 26 re-made");
+            chart_link(&mut o, charts, dir, "fig27-speed5.svg", "Figure 27 re-made");
+            let _ = writeln!(
+                o,
+                "| speed | method | moving | frame 1 s | mean of frames 2… s | speed-up vs full | mean pixels differing | worst PSNR dB | wall s |"
+            );
+            let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
+            for r in &c.runs {
+                let _ = writeln!(
+                    o,
+                    "| {} | {} | {} | {:.3} | {:.3} | {} | {:.0} | {} | {:.1} |",
+                    r.speed,
+                    r.mode,
+                    r.moving,
+                    r.frames.first().map_or(0.0, |f| f.seconds),
+                    r.mean_later_seconds(),
+                    super::coherence::speedup(c, r).map_or("—".into(), |x| format!("{x:.2}×")),
+                    r.mean_later_differing(),
+                    db(r.worst_later_psnr()),
+                    r.wall_seconds
+                );
+            }
+            let _ = writeln!(
+                o,
+                "\nGround truth of the pixel errors: {}. The thesis's text gives the average with coherence at speed 1, \
+                 about {} s per frame (§6.2.1), and the overall reduction, about {}× (§6.2.5); the plotted values of its \
+                 Figures 26 and 27 are not in the text.",
+                if c.ground_truth.is_empty() { "not stated by the section" } else { c.ground_truth.as_str() },
+                thesis::AVERAGE_WITH_COHERENCE,
+                thesis::REDUCTION
+            );
+            if !c.errors.is_empty() {
+                let _ = writeln!(o, "\nErrors: {}", c.errors.join("; "));
+            }
+        }
+        None => {
+            chart_link(
+                &mut o,
+                charts,
+                dir,
+                "fig26-27-frames.svg",
+                "Figures 26-27 re-made",
+            );
+            let _ = writeln!(
+                o,
+                "Figures 26 and 27 plot each frame's time with and without coherence at speed 1 and 5. The thesis's text gives \
+                 the average with coherence at speed 1, about {} s per frame (§6.2.1), and the overall reduction, about {}× \
+                 (§6.2.5). The emulated series is the full re-render on 3 workers from the accuracy section (frame 1 \
+                 includes loading the scene); the coherence series and speed 5 need the bench's coherence section, which \
+                 has **no measured runs yet**.",
+                thesis::AVERAGE_WITH_COHERENCE,
+                thesis::REDUCTION
+            );
+        }
+    }
 
     // Coherence.
     let _ = writeln!(
         o,
         "\n## Coherence (the thesis's Figures 30 and 31, and the coherence chart)\n"
     );
-    let _ = writeln!(
-        o,
-        "{}\n\nThe coherence chart (speed-up against image error for the thesis's method, full re-rendering, the \
-         option that keeps the thesis's remote-space shortcut, and an exact variant), Figure 30 (time against \
-         frame-to-frame coherence) and Figure 31 (time against the number of moving objects) are drawn by \
-         `ppds chart` once the bench file has a measured coherence section.",
-        f.coherence.as_ref().map_or("Not measured.".to_string(), |c| format!(
-            "Status: {} ({}).",
-            c.status,
-            meta_line(&c.meta)
-        ))
-    );
+    match coh {
+        Some(c) => {
+            let _ = writeln!(o, "{}\n\nStatus: {}.", meta_line(&c.meta), c.status);
+            chart_link(&mut o, charts, dir, "coherence.svg", "coherence chart");
+            chart_link(
+                &mut o,
+                charts,
+                dir,
+                "fig30-coherence.svg",
+                "Figure 30 re-made",
+            );
+            chart_link(&mut o, charts, dir, "fig31-moving.svg", "Figure 31 re-made");
+            let mut r = String::from("**Reading.** ");
+            for s in super::coherence::speeds(c) {
+                for m in super::coherence::modes(c) {
+                    if m == super::coherence::FULL {
+                        continue;
+                    }
+                    if let Some(run) = c.run(m, s) {
+                        if let Some(x) = super::coherence::speedup(c, run) {
+                            let _ = write!(
+                                r,
+                                "At speed {s}, {m} runs frames 2… {x:.2}× faster than the full re-render, with {:.0} pixels per frame \
+                                 differing from the ground truth (worst frame {} dB). ",
+                                run.mean_later_differing(),
+                                db(run.worst_later_psnr())
+                            );
+                        }
+                    }
+                }
+            }
+            let _ = write!(
+                r,
+                "The thesis reports 15–20× (§6.2.5) and sets the frame-to-frame coherence at 95 % for its Equation 5 \
+                 (§6.1.2); Figure 30 re-made plots each later frame's time against its measured coherence, Figure 31 the mean \
+                 time against the number of moving objects (drawn when the section has runs at two or more counts)."
+            );
+            let _ = writeln!(o, "{r}");
+        }
+        None => {
+            let _ = writeln!(
+                o,
+                "{}\n\nThe coherence chart (speed-up against image error for the thesis's method, full re-rendering, the \
+                 option that keeps the thesis's remote-space shortcut, and an exact variant), Figure 30 (time against \
+                 frame-to-frame coherence) and Figure 31 (time against the number of moving objects) are drawn by \
+                 `ppds chart` once the bench file has a measured coherence section.",
+                f.coherence.as_ref().map_or("Not measured.".to_string(), |c| format!(
+                    "Status: {} ({}).",
+                    c.status,
+                    meta_line(&c.meta)
+                ))
+            );
+        }
+    }
 
     // Calibration.
     let _ = writeln!(o, "\n## The calibration question\n");
