@@ -127,24 +127,18 @@ pub fn draw(
     Ok(())
 }
 
-/// Mean of the frames ≥ 2 (frame 1 where a run has no other) per (group, workers).
+/// Mean over the counted frames (`from_frame` on) per (group, workers).
 fn per_workers(
     fit: &Fit,
     pts: &[Point],
-    value: impl Fn(&super::Residual) -> Option<f64>,
+    value: impl Fn(&super::Residual, &Point) -> Option<f64>,
 ) -> BTreeMap<String, BTreeMap<usize, f64>> {
     let mut acc: BTreeMap<String, BTreeMap<usize, (f64, f64)>> = BTreeMap::new();
-    let later: std::collections::BTreeSet<&str> = fit
-        .residuals
-        .iter()
-        .filter(|r| r.frame >= 2)
-        .map(|r| r.run.as_str())
-        .collect();
     for (r, p) in fit.residuals.iter().zip(pts) {
-        if r.frame < 2 && later.contains(r.run.as_str()) {
+        if r.frame < fit.options.from_frame {
             continue;
         }
-        if let Some(v) = value(r) {
+        if let Some(v) = value(r, p) {
             let e = acc
                 .entry(p.group.clone())
                 .or_default()
@@ -156,6 +150,60 @@ fn per_workers(
     }
     acc.into_iter()
         .map(|(g, m)| (g, m.into_iter().map(|(k, (a, n))| (k, a / n)).collect()))
+        .collect()
+}
+
+/// A group's mean objects and coherence over its counted frames with P > 1.
+fn group_z_c(fit: &Fit, pts: &[Point], g: &str) -> (f64, f64) {
+    let v: Vec<&Point> = pts
+        .iter()
+        .filter(|p| p.group == g && p.frame >= fit.options.from_frame)
+        .collect();
+    if v.is_empty() {
+        return (20.0, 0.0);
+    }
+    let n = v.len() as f64;
+    (
+        v.iter().map(|p| p.objects as f64).sum::<f64>() / n,
+        v.iter().map(|p| p.coherence).sum::<f64>() / n,
+    )
+}
+
+fn slug(g: &str) -> String {
+    g.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// The resource model over 1..=`maxp` workers for a group: its counted frames at the
+/// largest measured worker count give the pixels, blocks and printer-port bytes; the
+/// messages waited for are scaled from there in proportion to the blocks per worker.
+fn resource_curve(fit: &Fit, pts: &[Point], g: &str, maxp: usize) -> Vec<(f64, f64)> {
+    let v: Vec<&Point> = pts
+        .iter()
+        .filter(|p| p.group == g && p.frame >= fit.options.from_frame)
+        .collect();
+    let Some(top) = v.iter().map(|p| p.workers).max() else {
+        return Vec::new();
+    };
+    let at: Vec<&&Point> = v.iter().filter(|p| p.workers == top).collect();
+    let n = at.len() as f64;
+    let mean = |f: &dyn Fn(&Point) -> f64| at.iter().map(|p| f(p)).sum::<f64>() / n;
+    let pixels = mean(&|p| p.pixels as f64);
+    let blocks = mean(&|p| p.blocks as f64);
+    let bytes = mean(&|p| p.printer_bytes);
+    (1..=maxp)
+        .filter_map(|p| {
+            fit.resource
+                .terms(g, p, pixels, blocks, bytes, &super::Counts::new())
+                .map(|t| (p as f64, t.total))
+        })
         .collect()
 }
 
@@ -171,10 +219,10 @@ pub fn write_charts(
     source: &str,
 ) -> Result<Vec<PathBuf>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
-    let measured = per_workers(fit, pts, |r| Some(r.measured));
-    let eq5 = per_workers(fit, pts, |r| r.eq5);
-    let res = per_workers(fit, pts, |r| r.resource.map(|t| t.total));
-    let printer = per_workers(fit, pts, |r| r.resource.map(|t| t.printer));
+    let measured = per_workers(fit, pts, |r, _| Some(r.measured));
+    let eq5 = per_workers(fit, pts, |r, _| r.eq5);
+    let res = per_workers(fit, pts, |r, _| r.resource.map(|t| t.total));
+    let printer = per_workers(fit, pts, |r, _| r.resource.map(|t| t.printer));
     let mut files = Vec::new();
     for (g, m) in &measured {
         let line = |x: &BTreeMap<String, BTreeMap<usize, f64>>| -> Vec<(f64, f64)> {
@@ -182,26 +230,31 @@ pub fn write_charts(
                 .map(|v| v.iter().map(|(k, y)| (*k as f64, *y)).collect())
                 .unwrap_or_default()
         };
-        // Equation 5 as a curve over 1..max workers with the fitted S.
         let maxp = m.keys().copied().max().unwrap_or(1).max(27);
+        let (z, c) = group_z_c(fit, pts, g);
+        // Equation 5 as a curve over 1..maxp workers with the fitted S, the group's
+        // objects and its mean measured coherence.
         let eq5_curve: Vec<(f64, f64)> = match fit.eq5.t.get(g) {
             Some(&t) => (1..=maxp)
                 .map(|p| {
                     let pf = p as f64;
-                    (pf, t / pf + fit.eq5.s * 20.0 * (pf - 1.0))
+                    (pf, t / pf + fit.eq5.s * z * (pf - 1.0) * (1.0 - c))
                 })
                 .collect(),
             None => Vec::new(),
         };
         let series = vec![
             Series {
-                name: "measured (mean of frames ≥ 2)".into(),
+                name: format!("measured (mean of frames ≥ {})", fit.options.from_frame),
                 points: m.iter().map(|(k, y)| (*k as f64, *y)).collect(),
                 line: false,
                 color: 0,
             },
             Series {
-                name: format!("Equation 5, fitted S = {:.4} (coherence 0)", fit.eq5.s),
+                name: format!(
+                    "Equation 5, fitted S = {:.5} s (Z = {z:.0}, coherence {:.2})",
+                    fit.eq5.s, c
+                ),
                 points: eq5_curve,
                 line: true,
                 color: 1,
@@ -213,8 +266,14 @@ pub fn write_charts(
                 color: 1,
             },
             Series {
-                name: "resource model: max(printer port, worker)".into(),
+                name: "resource model at the measured frames".into(),
                 points: line(&res),
+                line: false,
+                color: 2,
+            },
+            Series {
+                name: "resource model over P (counts of the largest measured network)".into(),
+                points: resource_curve(fit, pts, g, maxp),
                 line: true,
                 color: 2,
             },
@@ -225,17 +284,7 @@ pub fn write_charts(
                 color: 3,
             },
         ];
-        let slug: String = g
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '-' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
-        let p = dir.join(format!("model-{slug}.svg"));
+        let p = dir.join(format!("model-{}.svg", slug(g)));
         draw(
             &p,
             &format!("Frame time against workers: {g}"),
@@ -246,49 +295,71 @@ pub fn write_charts(
         )?;
         files.push(p);
     }
-    // Figure 29: the thesis's curve, and Equation 5 with the S fitted here (scaled to
-    // the thesis's T, Z and coherence), beside the measured curve scaled to T = 8.5 s.
+    // Figure 29: the thesis's curve; beside it, for each thesis-20 group with a T, the
+    // measured curve and both models in units of that group's T (times × 8.5 s ÷ T), so
+    // the shapes compare whatever the image size.
+    let maxp = measured
+        .values()
+        .flat_map(|m| m.keys().copied())
+        .max()
+        .unwrap_or(1)
+        .max(27);
     let mut series = vec![Series {
         name: "thesis Figure 29: T = 8.5 s, S = 0.1209, Z = 20, coherence 95 %".into(),
-        points: (1..=27).map(|p| (p as f64, thesis::q(p as f64))).collect(),
+        points: (1..=maxp)
+            .map(|p| (p as f64, thesis::q(p as f64)))
+            .collect(),
         line: true,
         color: 1,
     }];
-    series.push(Series {
-        name: format!(
-            "Equation 5 with this fit's S = {:.4} (same T, Z, coherence)",
-            fit.eq5.s
-        ),
-        points: (1..=27)
-            .map(|p| {
-                let pf = p as f64;
-                (
-                    pf,
-                    thesis::T / pf + fit.eq5.s * thesis::Z * (pf - 1.0) * (1.0 - thesis::COHERENCE),
-                )
-            })
-            .collect(),
-        line: true,
-        color: 2,
-    });
-    for (i, (g, m)) in measured.iter().enumerate() {
-        let Some(&t1) = m.get(&1) else { continue };
+    let mut k = 0;
+    for (g, m) in &measured {
+        if !g.starts_with("thesis-20 ") {
+            continue;
+        }
+        let Some(&t) = fit.eq5.t.get(g) else { continue };
+        let scale = thesis::T / t;
+        let (z, c) = group_z_c(fit, pts, g);
         series.push(Series {
-            name: format!("measured, scaled to T = 8.5 s: {g}"),
-            points: m
-                .iter()
-                .map(|(k, y)| (*k as f64, y / t1 * thesis::T))
-                .collect(),
+            name: format!("measured × 8.5 s / T: {g}"),
+            points: m.iter().map(|(p, y)| (*p as f64, y * scale)).collect(),
             line: false,
-            color: 3 + i,
+            color: 3 + k,
         });
+        series.push(Series {
+            name: format!("Equation 5, fitted S (coherence {c:.2}), same scale"),
+            points: (1..=maxp)
+                .map(|p| {
+                    let pf = p as f64;
+                    (
+                        pf,
+                        (t / pf + fit.eq5.s * z * (pf - 1.0) * (1.0 - c)) * scale,
+                    )
+                })
+                .collect(),
+            line: true,
+            color: 3 + k,
+        });
+        series.push(Series {
+            name: "resource model, same scale".into(),
+            points: resource_curve(fit, pts, g, maxp)
+                .into_iter()
+                .map(|(p, y)| (p, y * scale))
+                .collect(),
+            line: true,
+            color: 2,
+        });
+        k += 1;
+        if k >= 2 {
+            break;
+        }
     }
     let p = dir.join("figure29.svg");
     draw(
         &p,
-        "Figure 29 re-made: theoretical scalability (Equation 5) and measured",
-        "processors P",
-        "seconds per frame",
+        "Figure 29 re-made: Equation 5 as the thesis drew it, and measured",
+        "processors P (workers; the root is extra, footnote 15)",
+        "seconds per frame (thesis units: × 8.5 s ÷ measured T)",
         &series,
         source,
     )?;

@@ -5,7 +5,8 @@ use clap::{Args, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// `ppds model fit RESULTS… [--train RULE] [--json FILE] [--charts DIR]`
+/// `ppds model fit RESULTS… [--train RULE] [--from-frame N] [--json FILE] [--charts DIR]
+/// [--residuals] [--traffic]`
 #[derive(Debug, Args)]
 pub struct ModelArgs {
     #[command(subcommand)]
@@ -35,6 +36,13 @@ pub enum ModelCommand {
         /// Print every frame's residual.
         #[arg(long)]
         residuals: bool,
+        /// Print the message types that fill each traced run's links.
+        #[arg(long)]
+        traffic: bool,
+        /// The first frame counted: 2 leaves out frame 1, which loads the scene, as the
+        /// thesis did (footnote 12); 1 counts it (runs that stopped after frame 1).
+        #[arg(long, value_name = "N", default_value_t = 2)]
+        from_frame: u32,
     },
 }
 
@@ -56,9 +64,18 @@ fn go(a: &ModelArgs) -> Result<(), String> {
         json,
         charts,
         residuals,
+        traffic,
+        from_frame,
     } = &a.command;
-    let (runs, fit) = super::fit_files(results, train)?;
+    let opts = super::FitOptions {
+        from_frame: *from_frame,
+    };
+    let (runs, fit) = super::fit_files(results, train, opts)?;
     print!("{}", fit.table());
+    if *traffic {
+        println!();
+        print!("{}", fit.traffic_table());
+    }
     if *residuals {
         println!(
             "\n{:<62} {:>5} {:>3} {:>5} {:>9} {:>9} {:>9}",
@@ -86,13 +103,19 @@ fn go(a: &ModelArgs) -> Result<(), String> {
         let sp = super::Split::parse(train)?;
         let pts = super::points(&runs, &|r| sp.takes(r));
         let source = format!(
-            "ppds model fit {} --train '{}'",
+            "ppds model fit {} --train '{}'{} --charts {}",
             results
                 .iter()
                 .map(|p| p.display().to_string())
                 .collect::<Vec<_>>()
                 .join(" "),
-            train
+            train,
+            if *from_frame == 2 {
+                String::new()
+            } else {
+                format!(" --from-frame {from_frame}")
+            },
+            dir.display()
         );
         let files = super::chart::write_charts(&fit, &pts, dir, &source)?;
         for f in files {

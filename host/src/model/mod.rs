@@ -5,26 +5,32 @@
 //! * **Equation 5** of the thesis (§6.1.2): `Q = T/P + S·Z·(P−1)·(1 − coherence)`, with
 //!   `T` the time of the same frame on one processor and `S` found as footnote 13 says:
 //!   the equation solved for `S` at every measured frame (the thesis had 9), and the
-//!   expected value (the mean) taken. The first frame is left out (footnote 12).
+//!   expected value (the mean) taken. The first frame is left out (footnote 12) unless
+//!   [`FitOptions::from_frame`] says otherwise. `T` is an input of the equation, not a
+//!   parameter: it is the group's single-worker time, from a training run when there is
+//!   one, else from the group's held-out single-worker run.
 //! * **The resource model** ([`Resource`]): a frame takes as long as its busiest resource
-//!   on the critical path — `Q = max(printer port, worker)`. The printer-port term is the
-//!   words the PC receives times the card link's cycles per word, measured on traces; the
-//!   worker term is its share of the pixels times the compute per pixel (measured on the
-//!   training runs at that worker count, or the nearest one), plus the Hockney cost
-//!   `α + β·n` of every message hop a worker waits for (`RQ`/`PACK` per block, `REQMEM`/
-//!   `OBJR` per remote memory), with α and β of each message type fitted to the hops the
-//!   traces recorded (`sweep::tracestats`).
+//!   — `Q = max(printer port, worker)`. The printer-port term is the bytes the port
+//!   carries in the frame (both ways: it is half-duplex) times its cycles per byte,
+//!   measured on the traces' printer-port bytes. The worker term is the compute of its
+//!   share of the pixels (compute per pixel measured on the training runs at that worker
+//!   count, or the nearest one), the greedy scheduler's tail (the last block, thesis
+//!   §4.4.2's blocks are handed out on request), the Hockney cost `α + β·n` of every
+//!   message hop a worker waits for (`RQ`/`PACK` per block, `REQMEM`/`OBJR` per remote
+//!   memory) with α and β of each message type fitted to the hops the traces recorded
+//!   (`sweep::tracestats`), and the drain of the last block's pixels through the
+//!   printer port.
 //!
 //! Both models predict each frame of a test run from what the run's configuration and
 //! its counts say — the worker count `P`, the scene's objects `Z`, the frame's measured
-//! coherence (Equation 5) or its pixel and message counts (the resource model); neither
-//! sees a test run's times.
+//! coherence (Equation 5) or its pixel, block, byte and message counts (the resource
+//! model); neither sees a test run's times.
 
 pub mod chart;
 pub mod cli;
 
 use crate::sweep::tracestats::TypeStats;
-use crate::sweep::{self, RunResult, SceneChoice, Status};
+use crate::sweep::{self, RunResult, SceneChoice};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -61,6 +67,8 @@ pub struct Point {
     pub coherence: f64,
     /// Words the printer port carried to the PC in the frame (bytes ÷ 4).
     pub words_to_pc: f64,
+    /// Bytes the printer port carried in the frame, both ways.
+    pub printer_bytes: f64,
     /// Blocks traced.
     pub blocks: u64,
     /// Σ worker compute cycles in the frame.
@@ -162,6 +170,10 @@ pub fn points(results: &[RunResult], train: &dyn Fn(&RunResult) -> bool) -> Vec<
                 .get("printer_port")
                 .map(|p| u(p, "bytes_to_pc"))
                 .unwrap_or(0);
+            let both = f
+                .get("printer_port")
+                .map(|p| u(p, "bytes_to_pc") + u(p, "bytes_to_board"))
+                .unwrap_or(0);
             if seconds <= 0.0 || image == 0 {
                 continue;
             }
@@ -178,6 +190,7 @@ pub fn points(results: &[RunResult], train: &dyn Fn(&RunResult) -> bool) -> Vec<
                 image_pixels: image,
                 coherence: 1.0 - (pixels as f64 / image as f64).min(1.0),
                 words_to_pc: to_pc as f64 / 4.0,
+                printer_bytes: both as f64,
                 blocks,
                 worker_compute: comp.iter().sum(),
                 worker_compute_max: comp.iter().cloned().fold(0.0, f64::max),
@@ -188,22 +201,42 @@ pub fn points(results: &[RunResult], train: &dyn Fn(&RunResult) -> bool) -> Vec<
     out
 }
 
-/// `T` of each group: the mean frame time of its single-worker frames after the first
-/// (footnote 12), or of frame 1 when a run has only one. Training runs only.
-pub fn single_worker_times(points: &[Point]) -> BTreeMap<String, f64> {
-    let mut acc: BTreeMap<String, (f64, f64, f64, f64)> = BTreeMap::new();
-    for p in points.iter().filter(|p| p.train && p.workers == 1) {
-        let e = acc.entry(p.group.clone()).or_default();
-        if p.frame >= 2 {
-            e.0 += p.seconds;
-            e.1 += 1.0;
-        } else {
-            e.2 += p.seconds;
-            e.3 += 1.0;
-        }
+/// What a fit counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct FitOptions {
+    /// The first frame counted (2: the thesis left frame 1, which loads the scene, out of
+    /// its averages, footnote 12; 1 counts it too, for runs that stopped after frame 1).
+    pub from_frame: u32,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions { from_frame: 2 }
+    }
+}
+
+/// `T` of each group: the mean time of its single-worker frames from `from_frame` on,
+/// from the training runs where the group has one, else from its held-out ones (`T` is
+/// an input of Equation 5, as the coherence is). Returns T and whether it came from
+/// training runs.
+pub fn single_worker_times(points: &[Point], from_frame: u32) -> BTreeMap<String, (f64, bool)> {
+    let mut acc: BTreeMap<String, [(f64, f64); 2]> = BTreeMap::new();
+    for p in points
+        .iter()
+        .filter(|p| p.workers == 1 && p.frame >= from_frame)
+    {
+        let e = &mut acc.entry(p.group.clone()).or_default()[usize::from(p.train)];
+        e.0 += p.seconds;
+        e.1 += 1.0;
     }
     acc.into_iter()
-        .map(|(g, (a, n, b, m))| (g, if n > 0.0 { a / n } else { b / m.max(1.0) }))
+        .map(|(g, [test, train])| {
+            if train.1 > 0.0 {
+                (g, (train.0 / train.1, true))
+            } else {
+                (g, (test.0 / test.1.max(1.0), false))
+            }
+        })
         .collect()
 }
 
@@ -214,22 +247,30 @@ pub struct Eq5 {
     pub s: f64,
     /// Their standard deviation.
     pub s_std: f64,
-    /// How many S values (frames ≥ 2 of training runs with P > 1 and coherence < 1).
+    /// How many S values (counted frames of training runs with P > 1 and coherence < 1).
     pub n: usize,
     /// T per group, seconds.
     pub t: BTreeMap<String, f64>,
+    /// The groups whose T came from a held-out single-worker run.
+    pub t_held_out: Vec<String>,
     /// The S values, with the run and frame each came from.
     pub values: Vec<(String, u32, f64)>,
 }
 
 impl Eq5 {
-    /// Fits S on the training points (frames ≥ 2, P > 1).
-    pub fn fit(points: &[Point]) -> Eq5 {
-        let t = single_worker_times(points);
+    /// Fits S on the training points (frames from `from_frame`, P > 1).
+    pub fn fit(points: &[Point], from_frame: u32) -> Eq5 {
+        let tt = single_worker_times(points, from_frame);
+        let t: BTreeMap<String, f64> = tt.iter().map(|(g, (v, _))| (g.clone(), *v)).collect();
+        let t_held_out = tt
+            .iter()
+            .filter(|(_, (_, train))| !train)
+            .map(|(g, _)| g.clone())
+            .collect();
         let mut values = Vec::new();
         for p in points
             .iter()
-            .filter(|p| p.train && p.workers > 1 && p.frame >= 2)
+            .filter(|p| p.train && p.workers > 1 && p.frame >= from_frame)
         {
             let Some(&tg) = t.get(&p.group) else { continue };
             let pp = p.workers as f64;
@@ -254,6 +295,7 @@ impl Eq5 {
             s_std,
             n,
             t,
+            t_held_out,
             values,
         }
     }
@@ -276,7 +318,9 @@ impl Eq5 {
 }
 
 /// A straight line `t = α + β·n` (cycles against words) fitted to one message type's
-/// hops.
+/// hops: the transfer time of a hop (end − start less the cycles its words waited for
+/// the receiver) where the trace statistics keep the stall sums, else the whole hop
+/// time; and the mean stall per hop beside it (queueing, not transfer).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Hockney {
     /// The type.
@@ -289,6 +333,10 @@ pub struct Hockney {
     pub beta: f64,
     /// The mean words per hop.
     pub mean_words: f64,
+    /// The mean cycles a hop's words waited for the receiver.
+    pub stall: f64,
+    /// Whether α and β fit the transfer time without the stalls.
+    pub transfer_only: bool,
 }
 
 /// Least squares of t on n from the sums; with one length only (no slope to see), β is
@@ -296,10 +344,13 @@ pub struct Hockney {
 pub fn hockney_from(s: &TypeStats, pooled_beta: f64) -> Hockney {
     let n = s.messages as f64;
     let sw = s.words as f64;
-    let st = s.cycles as f64;
+    let (st, swt) = match s.words_stall {
+        Some(ws) => (s.cycles.saturating_sub(s.stall) as f64, s.words_cycles - ws),
+        None => (s.cycles as f64, s.words_cycles),
+    };
     let den = n * s.words_sq - sw * sw;
     let (alpha, beta) = if n >= 2.0 && den > 1e-9 * n * s.words_sq.max(1.0) {
-        let b = (n * s.words_cycles - sw * st) / den;
+        let b = (n * swt - sw * st) / den;
         ((st - b * sw) / n, b)
     } else if n > 0.0 {
         ((st - pooled_beta * sw) / n, pooled_beta)
@@ -312,6 +363,12 @@ pub fn hockney_from(s: &TypeStats, pooled_beta: f64) -> Hockney {
         alpha,
         beta,
         mean_words: if n > 0.0 { sw / n } else { 0.0 },
+        stall: if n > 0.0 && s.words_stall.is_some() {
+            s.stall as f64 / n
+        } else {
+            0.0
+        },
+        transfer_only: s.words_stall.is_some(),
     }
 }
 
@@ -326,7 +383,11 @@ pub fn pooled_slope(types: &[&TypeStats]) -> Option<f64> {
             continue;
         }
         let sw = s.words as f64;
-        num += s.words_cycles - sw * s.cycles as f64 / n;
+        let (st, swt) = match s.words_stall {
+            Some(ws) => (s.cycles.saturating_sub(s.stall) as f64, s.words_cycles - ws),
+            None => (s.cycles as f64, s.words_cycles),
+        };
+        num += swt - sw * st / n;
         den += s.words_sq - sw * sw / n;
     }
     (den > 1e-9).then(|| num / den)
@@ -338,7 +399,11 @@ pub const CRITICAL: [&str; 4] = ["RQ", "PACK", "REQMEM", "OBJR"];
 /// The resource model's parameters.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Resource {
-    /// Card-link cycles per word to the PC (from the traces' IMAGE hops on the card link).
+    /// Printer-port cycles per byte (Σ cycles ÷ Σ bytes of the traces' printer-port
+    /// bytes, both ways).
+    pub printer_cycles_per_byte: f64,
+    /// Card-link cycles per word to the PC (the traces' IMAGE hops on the card link), for
+    /// comparison: four bytes and the card's handling.
     pub printer_cycles_per_word: f64,
     /// Hockney α, β of each message type on comm-port links (from the traces).
     pub hockney: Vec<Hockney>,
@@ -347,9 +412,14 @@ pub struct Resource {
     pub pooled_beta: f64,
     /// The link's word time, cycles (the β of types whose messages all have one length).
     pub wire_beta: f64,
-    /// Worker compute cycles per traced pixel, by worker count (training runs).
+    /// Worker compute cycles per traced pixel, by worker count (all training runs).
     pub cycles_per_pixel: BTreeMap<usize, f64>,
-    /// Busiest ÷ mean worker compute, by worker count (training runs).
+    /// The same per group of runs (scene, size, speed, coherence, seed, scalar): the
+    /// prediction uses its group's figure at the nearest worker count, and the figure
+    /// of all training runs for a group with no training frame.
+    pub group_cycles_per_pixel: BTreeMap<String, BTreeMap<usize, f64>>,
+    /// Busiest ÷ mean worker compute, by worker count (training runs; reported, not used:
+    /// a printer-bound run hands its blocks out unevenly without costing time).
     pub imbalance: BTreeMap<usize, f64>,
     /// Traced runs the α, β and printer figures come from.
     pub traced_runs: usize,
@@ -358,13 +428,17 @@ pub struct Resource {
 /// What the resource model predicts for a frame, term by term (seconds).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Terms {
-    /// Words to the PC × card cycles per word.
+    /// Printer-port bytes × its cycles per byte.
     pub printer: f64,
-    /// The busiest worker's compute.
+    /// The workers' compute: their share, W/P.
     pub compute: f64,
+    /// The greedy scheduler's tail: (1 − 1/P) of a mean block's compute.
+    pub tail: f64,
     /// The messages a worker waits for, per worker.
     pub messages: f64,
-    /// max(printer, compute + messages).
+    /// The last block's pixels through the printer port after the workers finish.
+    pub drain: f64,
+    /// max(printer, compute + tail + messages + drain).
     pub total: f64,
 }
 
@@ -374,19 +448,26 @@ fn nearest(m: &BTreeMap<usize, f64>, k: usize) -> Option<f64> {
         .map(|(_, v)| *v)
 }
 
+/// Per message type, hop counts and words over a frame: type → (hops, words).
+pub type Counts = BTreeMap<String, (u64, u64)>;
+
 impl Resource {
-    /// Derives the parameters: α, β and the printer port's cycles per word from the
-    /// traced training runs, compute per pixel and imbalance from the training frames.
+    /// Derives the parameters: α, β and the printer port's cycles per byte from the
+    /// traced training runs, compute per pixel from the training frames.
     pub fn fit(
         results: &[RunResult],
         points: &[Point],
         train: &dyn Fn(&RunResult) -> bool,
+        from_frame: u32,
     ) -> Resource {
         let mut by: BTreeMap<(bool, String), TypeStats> = BTreeMap::new();
         let mut traced = 0;
+        let (mut pbytes, mut pcycles) = (0u64, 0u64);
         for r in results.iter().filter(|r| train(r)) {
             if let Some(t) = &r.trace {
                 traced += 1;
+                pbytes += t.printer_bytes;
+                pcycles = pcycles.saturating_add(t.printer_cycles);
                 for s in &t.types {
                     by.entry((s.card, s.kind.clone()))
                         .or_insert_with(|| TypeStats {
@@ -417,21 +498,32 @@ impl Resource {
             .filter(|((card, _), _)| !card)
             .map(|(_, s)| hockney_from(s, wire_beta))
             .collect();
+        // No trace: the nominal rate.
+        let nominal_byte = HZ / crate::pc::card::PRINTER_PORT_BYTES_PER_SECOND as f64;
+        let printer_cycles_per_byte = if pbytes > 0 {
+            pcycles as f64 / pbytes as f64
+        } else {
+            nominal_byte
+        };
         let printer_cycles_per_word = by
             .get(&(true, "IMAGE".to_string()))
             .filter(|s| s.words > 0)
-            .map_or(
-                // No trace: 4 bytes at the nominal rate.
-                4.0 * HZ / crate::pc::card::PRINTER_PORT_BYTES_PER_SECOND as f64,
-                |s| s.cycles as f64 / s.words as f64,
-            );
+            .map_or(4.0 * nominal_byte, |s| s.cycles as f64 / s.words as f64);
         let mut cpp: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
+        let mut gcpp: BTreeMap<String, BTreeMap<usize, (f64, f64)>> = BTreeMap::new();
         let mut imb: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
         for p in points
             .iter()
-            .filter(|p| p.train && p.frame >= 2 && p.pixels > 0)
+            .filter(|p| p.train && p.frame >= from_frame && p.pixels > 0)
         {
             let e = cpp.entry(p.workers).or_default();
+            e.0 += p.worker_compute;
+            e.1 += p.pixels as f64;
+            let e = gcpp
+                .entry(p.group.clone())
+                .or_default()
+                .entry(p.workers)
+                .or_default();
             e.0 += p.worker_compute;
             e.1 += p.pixels as f64;
             if p.worker_compute > 0.0 {
@@ -441,37 +533,57 @@ impl Resource {
             }
         }
         Resource {
+            printer_cycles_per_byte,
             printer_cycles_per_word,
             hockney,
             pooled_beta,
             wire_beta,
             cycles_per_pixel: cpp.into_iter().map(|(k, (a, b))| (k, a / b)).collect(),
+            group_cycles_per_pixel: gcpp
+                .into_iter()
+                .map(|(g, m)| (g, m.into_iter().map(|(k, (a, b))| (k, a / b)).collect()))
+                .collect(),
             imbalance: imb.into_iter().map(|(k, (a, b))| (k, a / b)).collect(),
             traced_runs: traced,
         }
     }
 
+    /// α (with the mean stall: the worker waits for both) and β of a type.
     fn hop(&self, kind: &str) -> (f64, f64) {
         self.hockney
             .iter()
             .find(|h| h.kind == kind)
-            .map_or((0.0, self.wire_beta), |h| (h.alpha, h.beta))
+            .map_or((0.0, self.wire_beta), |h| (h.alpha + h.stall, h.beta))
     }
 
-    /// The terms for a frame with `p` workers, `pixels` traced, `words_to_pc` words to
-    /// the PC and `messages` (type → (hops, words)).
+    /// Compute cycles per pixel for `group` at `p` workers: the group's own figure at
+    /// the nearest trained worker count, else that of all training runs.
+    pub fn cycles_per_pixel_for(&self, group: &str, p: usize) -> Option<f64> {
+        self.group_cycles_per_pixel
+            .get(group)
+            .and_then(|m| nearest(m, p))
+            .or_else(|| nearest(&self.cycles_per_pixel, p))
+    }
+
+    /// The terms for a frame of `group` with `p` workers, `pixels` traced in `blocks`
+    /// blocks, `printer_bytes` on the printer port and `messages` (type → (hops,
+    /// words)). `None` without a compute-per-pixel figure (no training frame).
     pub fn terms(
         &self,
+        group: &str,
         p: usize,
         pixels: f64,
-        words_to_pc: f64,
-        messages: &BTreeMap<String, (u64, u64)>,
+        blocks: f64,
+        printer_bytes: f64,
+        messages: &Counts,
     ) -> Option<Terms> {
-        let cpp = nearest(&self.cycles_per_pixel, p)?;
-        let imb = nearest(&self.imbalance, p).unwrap_or(1.0);
+        let cpp = self.cycles_per_pixel_for(group, p)?;
         let pw = p.max(1) as f64;
-        let printer = words_to_pc * self.printer_cycles_per_word / HZ;
-        let compute = cpp * pixels / pw * imb / HZ;
+        let printer = printer_bytes * self.printer_cycles_per_byte / HZ;
+        let work = cpp * pixels / HZ;
+        let compute = work / pw;
+        let block = if blocks > 0.0 { work / blocks } else { 0.0 };
+        let tail = block * (1.0 - 1.0 / pw);
         let mut msg = 0.0;
         for k in CRITICAL {
             if let Some(&(n, w)) = messages.get(k) {
@@ -480,17 +592,32 @@ impl Resource {
             }
         }
         let messages = msg / HZ;
+        // The last block's pixels, one word each, still to cross the printer port.
+        let drain = if blocks > 0.0 {
+            4.0 * pixels / blocks * self.printer_cycles_per_byte / HZ
+        } else {
+            0.0
+        };
         Some(Terms {
             printer,
             compute,
+            tail,
             messages,
-            total: printer.max(compute + messages),
+            drain,
+            total: printer.max(compute + tail + messages + drain),
         })
     }
 
     /// The prediction for a measured frame.
     pub fn predict(&self, pt: &Point) -> Option<Terms> {
-        self.terms(pt.workers, pt.pixels as f64, pt.words_to_pc, &pt.messages)
+        self.terms(
+            &pt.group,
+            pt.workers,
+            pt.pixels as f64,
+            pt.blocks as f64,
+            pt.printer_bytes,
+            &pt.messages,
+        )
     }
 }
 
@@ -555,6 +682,74 @@ pub struct Residual {
     pub resource: Option<Terms>,
 }
 
+/// One message type's share of a run's link traffic (from its trace).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TypeShare {
+    /// The type.
+    pub kind: String,
+    /// Hops per frame (messages × links crossed).
+    pub hops_per_frame: f64,
+    /// Words per frame over all hops.
+    pub words_per_frame: f64,
+    /// Share of all comm-port link words, %.
+    pub word_share_pct: f64,
+    /// Σ hop time per frame (link busy time, stalls included), seconds.
+    pub hop_seconds_per_frame: f64,
+}
+
+/// Which messages fill a traced run's comm-port links.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Traffic {
+    /// The run.
+    pub run: String,
+    /// Its topology.
+    pub topology: String,
+    /// Workers.
+    pub workers: usize,
+    /// Frames the trace covers (the PC received).
+    pub frames: u32,
+    /// Printer-port busy seconds per frame (from the trace).
+    pub printer_seconds_per_frame: f64,
+    /// Types by word share, largest first.
+    pub types: Vec<TypeShare>,
+}
+
+/// The traffic of each traced result.
+pub fn traffic(results: &[RunResult]) -> Vec<Traffic> {
+    let mut out = Vec::new();
+    for r in results {
+        let Some(t) = &r.trace else { continue };
+        let frames = r
+            .report
+            .as_ref()
+            .and_then(|v| v.pointer("/outcome/frames_completed")?.as_u64())
+            .unwrap_or(0)
+            .max(1) as f64;
+        let link: Vec<&TypeStats> = t.types.iter().filter(|s| !s.card).collect();
+        let total: f64 = link.iter().map(|s| s.words as f64).sum::<f64>().max(1.0);
+        let mut types: Vec<TypeShare> = link
+            .iter()
+            .map(|s| TypeShare {
+                kind: s.kind.clone(),
+                hops_per_frame: s.messages as f64 / frames,
+                words_per_frame: s.words as f64 / frames,
+                word_share_pct: s.words as f64 / total * 100.0,
+                hop_seconds_per_frame: s.cycles as f64 / HZ / frames,
+            })
+            .collect();
+        types.sort_by(|a, b| b.words_per_frame.total_cmp(&a.words_per_frame));
+        out.push(Traffic {
+            run: r.id.clone(),
+            topology: r.config.topology_name.clone(),
+            workers: r.config.worker_count(),
+            frames: frames as u32,
+            printer_seconds_per_frame: t.printer_cycles as f64 / HZ / frames,
+            types,
+        });
+    }
+    out
+}
+
 /// A fit and its evaluation (`ppds model fit`'s JSON).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Fit {
@@ -564,26 +759,43 @@ pub struct Fit {
     pub runs: usize,
     /// How runs were split.
     pub split: String,
+    /// What was counted.
+    pub options: FitOptions,
     /// Equation 5.
     pub eq5: Eq5,
     /// The resource model.
     pub resource: Resource,
-    /// Errors on training frames (frames ≥ 2): (Equation 5, resource).
+    /// Errors on training frames (counted frames, P > 1): (Equation 5, resource).
     pub train_errors: (Errors, Errors),
-    /// Errors on test frames (frames ≥ 2), on the frames both models predict.
+    /// Errors on held-out frames (counted frames, P > 1), on the frames both models
+    /// predict.
     pub test_errors: (Errors, Errors),
     /// Every frame.
     pub residuals: Vec<Residual>,
+    /// Which messages fill the links of each traced run.
+    pub traffic: Vec<Traffic>,
 }
 
-/// A rule that puts runs in the training set: `key=LIST` clauses joined by `,` … no:
-/// clauses are separated by `;`, values by `,` (`seed=0;workers=1-3`). Keys: `seed`,
-/// `workers`, `speed`, `frames`, `topology`, `scene`, `size`. An empty rule takes every
-/// run.
+/// A rule that puts runs in the training set: `KEY=VALUES` clauses separated by `;`,
+/// values by `,` (`seed=0;workers=1-3`); a run is taken when every clause holds. Keys:
+/// `seed`, `workers`, `speed`, `frames`, `objects`, `topology`, `scene`, `size`,
+/// `coherence` (`on`/`off`). An empty rule takes every run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Split {
     clauses: Vec<(String, Vec<String>)>,
 }
+
+const KEYS: [&str; 9] = [
+    "seed",
+    "workers",
+    "speed",
+    "frames",
+    "objects",
+    "topology",
+    "scene",
+    "size",
+    "coherence",
+];
 
 impl Split {
     /// Parses a rule.
@@ -597,16 +809,16 @@ impl Split {
                 .split_once('=')
                 .ok_or_else(|| format!("--train {c:?}: write KEY=VALUES, for example seed=0"))?;
             let k = k.trim();
-            if ![
-                "seed", "workers", "speed", "frames", "topology", "scene", "size",
-            ]
-            .contains(&k)
-            {
+            if !KEYS.contains(&k) {
                 return Err(format!(
-                    "--train: unknown key {k:?} (seed, workers, speed, frames, topology, scene, size)"
+                    "--train: unknown key {k:?} (one of {})",
+                    KEYS.join(", ")
                 ));
             }
-            let vals: Vec<String> = if matches!(k, "seed" | "workers" | "frames") {
+            if v.trim().is_empty() {
+                return Err(format!("--train {c:?}: no values after ="));
+            }
+            let vals: Vec<String> = if matches!(k, "seed" | "workers" | "frames" | "objects") {
                 crate::trace::parse_list(v)
                     .map_err(|e| format!("--train {k}: {e}"))?
                     .into_iter()
@@ -615,6 +827,16 @@ impl Split {
             } else {
                 v.split(',').map(|x| x.trim().to_string()).collect()
             };
+            if k == "coherence" {
+                if let Some(bad) = vals.iter().find(|x| !matches!(x.as_str(), "on" | "off")) {
+                    return Err(format!("--train coherence={bad}: use on or off"));
+                }
+            }
+            if k == "speed" {
+                if let Some(bad) = vals.iter().find(|x| x.parse::<f64>().is_err()) {
+                    return Err(format!("--train speed={bad}: not a number"));
+                }
+            }
             clauses.push((k.to_string(), vals));
         }
         Ok(Split { clauses })
@@ -629,6 +851,8 @@ impl Split {
                 "workers" => c.worker_count().to_string(),
                 "speed" => c.speed.to_string(),
                 "frames" => c.frames.to_string(),
+                "objects" => objects_of(r).to_string(),
+                "coherence" => (if c.coherence { "on" } else { "off" }).to_string(),
                 "topology" => c.topology_name.clone(),
                 "scene" => c.scene_name(),
                 _ => format!("{}x{}", c.size.0, c.size.1),
@@ -640,11 +864,11 @@ impl Split {
 }
 
 /// Fits both models on the runs `split` takes and evaluates them on all.
-pub fn fit(results: &[RunResult], split: &Split, split_text: &str) -> Fit {
+pub fn fit(results: &[RunResult], split: &Split, split_text: &str, opts: FitOptions) -> Fit {
     let train = |r: &RunResult| split.takes(r);
     let pts = points(results, &train);
-    let eq5 = Eq5::fit(&pts);
-    let resource = Resource::fit(results, &pts, &train);
+    let eq5 = Eq5::fit(&pts, opts.from_frame);
+    let resource = Resource::fit(results, &pts, &train, opts.from_frame);
     let residuals: Vec<Residual> = pts
         .iter()
         .map(|p| Residual {
@@ -660,7 +884,13 @@ pub fn fit(results: &[RunResult], split: &Split, split_text: &str) -> Fit {
     let errs = |train: bool| {
         let both: Vec<&Residual> = residuals
             .iter()
-            .filter(|r| r.train == train && r.frame >= 2 && r.eq5.is_some() && r.resource.is_some())
+            .filter(|r| {
+                r.train == train
+                    && r.frame >= opts.from_frame
+                    && r.workers > 1
+                    && r.eq5.is_some()
+                    && r.resource.is_some()
+            })
             .collect();
         let a: Vec<(f64, f64)> = both
             .iter()
@@ -676,11 +906,13 @@ pub fn fit(results: &[RunResult], split: &Split, split_text: &str) -> Fit {
         format: "ppds-model-fit",
         runs: results.len(),
         split: split_text.to_string(),
+        options: opts,
         train_errors: errs(true),
         test_errors: errs(false),
         eq5,
         resource,
         residuals,
+        traffic: traffic(results),
     }
 }
 
@@ -690,13 +922,14 @@ impl Fit {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{} result files; training runs: {}",
+            "{} result files; training runs: {}; frames counted: {} on",
             self.runs,
             if self.split.is_empty() {
                 "all"
             } else {
                 &self.split
-            }
+            },
+            self.options.from_frame
         );
         let _ = writeln!(
             s,
@@ -704,22 +937,28 @@ impl Fit {
         );
         let _ = writeln!(
             s,
-            "  S = {:.6} s (expected value of {} per-frame values, footnote 13; sd {:.6}); thesis: 0.1209",
+            "  S = {:.6} s (expected value of {} per-frame values, footnote 13; sd {:.6}); thesis: 0.1209 (T = 8.5 s, 640x480, coherence 95 %)",
             self.eq5.s, self.eq5.n, self.eq5.s_std
         );
         for (g, t) in &self.eq5.t {
-            let _ = writeln!(s, "  T = {t:.4} s  [{g}]");
+            let held = self.eq5.t_held_out.contains(g);
+            let _ = writeln!(
+                s,
+                "  T = {t:.4} s  [{g}]{}",
+                if held { " (from a held-out run)" } else { "" }
+            );
         }
         let r = &self.resource;
         let _ = writeln!(
             s,
-            "\nResource model: Q = max(printer port, worker compute + messages waited for)"
+            "\nResource model: Q = max(printer port, worker compute + tail + messages waited for + drain)"
         );
         let _ = writeln!(
             s,
-            "  printer port: {:.1} cycles per word to the PC ({:.0} bytes/s), from {} traced runs",
+            "  printer port: {:.2} cycles per byte ({:.0} bytes/s), {:.1} card-link cycles per IMAGE word; from {} traced training runs",
+            r.printer_cycles_per_byte,
+            HZ / r.printer_cycles_per_byte.max(1e-9),
             r.printer_cycles_per_word,
-            4.0 * HZ / r.printer_cycles_per_word.max(1e-9),
             r.traced_runs
         );
         let _ = writeln!(
@@ -729,25 +968,38 @@ impl Fit {
         );
         let _ = writeln!(
             s,
-            "    {:<10} {:>8} {:>10} {:>8} {:>10}",
-            "type", "hops", "α cycles", "β c/w", "mean words"
+            "    {:<10} {:>8} {:>10} {:>8} {:>10} {:>12}",
+            "type", "hops", "α cycles", "β c/w", "mean words", "stall/hop"
         );
         for h in &r.hockney {
             let _ = writeln!(
                 s,
-                "    {:<10} {:>8} {:>10.1} {:>8.2} {:>10.1}",
-                h.kind, h.hops, h.alpha, h.beta, h.mean_words
+                "    {:<10} {:>8} {:>10.1} {:>8.2} {:>10.1} {:>12}",
+                h.kind,
+                h.hops,
+                h.alpha,
+                h.beta,
+                h.mean_words,
+                if h.transfer_only {
+                    format!("{:.1}", h.stall)
+                } else {
+                    "(in α)".into()
+                }
             );
         }
         for (p, c) in &r.cycles_per_pixel {
             let _ = writeln!(
                 s,
-                "  P = {p}: {c:.0} worker cycles per pixel, imbalance {:.3}",
+                "  P = {p}: {c:.0} worker cycles per pixel (busiest ÷ mean worker {:.3})",
                 r.imbalance.get(p).copied().unwrap_or(1.0)
             );
         }
         let e = |s: &mut String, name: &str, (a, b): &(Errors, Errors)| {
-            let _ = writeln!(s, "\n{name} (frames ≥ 2, {} frames):", a.n);
+            let _ = writeln!(
+                s,
+                "\n{name} (frames ≥ {}, P > 1, {} frames):",
+                self.options.from_frame, a.n
+            );
             for (m, x) in [("Equation 5", a), ("resource", b)] {
                 let _ = writeln!(
                     s,
@@ -761,6 +1013,41 @@ impl Fit {
         s
     }
 
+    /// The message types that fill the links, per traced run (the three largest by words).
+    pub fn traffic_table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:<62} {:>3} {:>9}  largest link traffic per frame (words, share, Σ hop ms)",
+            "run", "P", "printer s"
+        );
+        for t in &self.traffic {
+            let top: Vec<String> = t
+                .types
+                .iter()
+                .take(3)
+                .map(|x| {
+                    format!(
+                        "{} {:.0} ({:.0} %, {:.1} ms)",
+                        x.kind,
+                        x.words_per_frame,
+                        x.word_share_pct,
+                        x.hop_seconds_per_frame * 1000.0
+                    )
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                "{:<62} {:>3} {:>9.4}  {}",
+                t.run,
+                t.workers,
+                t.printer_seconds_per_frame,
+                top.join(", ")
+            );
+        }
+        s
+    }
+
     /// The fit as JSON.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
@@ -770,19 +1057,39 @@ impl Fit {
 /// Reads, fits, and returns the fit (for `ppds model fit`).
 ///
 /// # Errors
-/// Unreadable results, a bad split, or no training run with one worker (Equation 5 needs
-/// T).
-pub fn fit_files(paths: &[PathBuf], split: &str) -> Result<(Vec<RunResult>, Fit), String> {
+/// Unreadable results, a bad split, a split that takes no run or every run's frames,
+/// or no run with one worker for a group with training frames (Equation 5 needs T).
+pub fn fit_files(
+    paths: &[PathBuf],
+    split: &str,
+    opts: FitOptions,
+) -> Result<(Vec<RunResult>, Fit), String> {
+    if opts.from_frame == 0 {
+        return Err("--from-frame counts frames from 1".into());
+    }
     let results = read_results(paths)?;
     let sp = Split::parse(split)?;
-    let f = fit(&results, &sp, split);
-    if f.eq5.t.is_empty() {
-        return Err(
-            "no training run with one worker reached frame 1: Equation 5 needs T (add workers = 1 runs, or widen --train)"
-                .into(),
-        );
+    let f = fit(&results, &sp, split, opts);
+    let counted = |train: bool| {
+        f.residuals
+            .iter()
+            .filter(|r| r.train == train && r.frame >= opts.from_frame)
+            .count()
+    };
+    if counted(true) == 0 {
+        return Err(format!(
+            "no training frame: --train {split:?} takes no run with a frame from {} on ({} result files; {} with frames)",
+            opts.from_frame,
+            results.len(),
+            results.iter().filter(|r| r.report.is_some()).count()
+        ));
     }
-    let _ = Status::Ok;
+    if f.eq5.t.is_empty() {
+        return Err(format!(
+            "no run with one worker has a frame from {} on: Equation 5 needs T (add workers = 1 runs)",
+            opts.from_frame
+        ));
+    }
     Ok((results, f))
 }
 

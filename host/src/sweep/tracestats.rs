@@ -38,6 +38,10 @@ pub struct TypeStats {
     pub words_cycles: f64,
     /// Σ cycles².
     pub cycles_sq: f64,
+    /// Σ words · stall cycles (so a fit of the transfer time, end − start − stall, on
+    /// the words can be made); absent in results written before it was kept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub words_stall: Option<f64>,
 }
 
 impl TypeStats {
@@ -51,6 +55,7 @@ impl TypeStats {
         self.words_sq += w * w;
         self.words_cycles += w * t as f64;
         self.cycles_sq += (t as f64) * (t as f64);
+        *self.words_stall.get_or_insert(0.0) += w * m.stall as f64;
     }
 
     /// Adds another run's sums of the same type.
@@ -62,6 +67,13 @@ impl TypeStats {
         self.words_sq += o.words_sq;
         self.words_cycles += o.words_cycles;
         self.cycles_sq += o.cycles_sq;
+        self.words_stall = match (self.words_stall, o.words_stall) {
+            (Some(a), Some(b)) => Some(a + b),
+            // A run without the sum makes the merged sum unknown, unless nothing was
+            // merged in yet.
+            (None, Some(b)) if self.messages == o.messages => Some(b),
+            _ => None,
+        };
     }
 }
 
