@@ -3,7 +3,9 @@
 //! ```text
 //! ppds run [SCENE.nff] [--nodes N] [--frames K] [--size WxH] [--seed S] [--out DIR]
 //!          [--scalar c40|f32|f64] [--quantum Q] [--topology FILE] [--trace FILE]
-//!          [--json FILE] [--rgb] [--speed X] [--quiet]
+//!          [--json FILE] [--rgb] [--speed X] [--quiet] [--backend timed|functional]
+//!          [--epsilon E] [--coherence] [--moving N] [--net-threshold X]
+//!          [--motion FILE] [--local-first] [--check-against-full]
 //! ppds trace vcd FILE [-o OUT.vcd] [--nodes LIST] [--ports LIST] [--from T] [--to T]
 //! ppds trace perfetto FILE [-o OUT.json] [--words] [--no-counters]
 //! ppds trace summary FILE
@@ -138,6 +140,32 @@ struct RunArgs {
     /// The self-intersection epsilon sent in START, scene units [default: 1e-4].
     #[arg(long, value_name = "E", value_parser = parse_epsilon)]
     epsilon: Option<f64>,
+    /// Motion picture coherence (thesis §5.2): after the first frame re-trace only the
+    /// pixels the moved objects can change [default: every frame re-rendered in full].
+    #[arg(long)]
+    coherence: bool,
+    /// Spheres the random motion moves: the scene's first N spheres [default: all].
+    #[arg(long, value_name = "N", conflicts_with = "motion",
+          value_parser = clap::value_parser!(u32).range(1..))]
+    moving: Option<u32>,
+    /// The illumination nets' threshold: a reflected or refracted contribution above
+    /// this weight puts its source on the net [default: the root's, 0.01].
+    #[arg(long, value_name = "X", value_parser = parse_threshold)]
+    net_threshold: Option<f64>,
+    /// A motion script (docs/coherence.md, "Motion scripts"): per line FRAME OBJECT
+    /// at X Y Z, or FRAME OBJECT by DX DY DZ [default: the root's random motion from
+    /// --seed and --speed].
+    #[arg(long, value_name = "FILE")]
+    motion: Option<PathBuf>,
+    /// The thesis's local-first search: trace into remote spaces only after a miss in
+    /// the node's own space (START flag bit 1) [default: the true nearest hit over every
+    /// space a ray reaches].
+    #[arg(long)]
+    local_first: bool,
+    /// With --coherence: run the same motion again as a full re-render and report each
+    /// frame against it (its time, the speed-up, differing pixels, PSNR).
+    #[arg(long, requires = "coherence")]
+    check_against_full: bool,
 }
 
 #[derive(Debug, Args)]
@@ -272,6 +300,16 @@ fn parse_speed(s: &str) -> Result<f64, String> {
     }
 }
 
+/// A finite threshold, at least 0.
+fn parse_threshold(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "{s:?} is not a net threshold (a weight, at least 0)"
+        )),
+    }
+}
+
 /// A finite epsilon, at least 0.
 fn parse_epsilon(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
@@ -304,6 +342,12 @@ impl RunArgs {
             epsilon: self
                 .epsilon
                 .unwrap_or_else(|| RunOptions::default().epsilon),
+            coherence: self.coherence,
+            moving: self.moving,
+            net_threshold: self.net_threshold,
+            motion: self.motion.clone(),
+            local_first: self.local_first,
+            check_against_full: self.check_against_full,
             ..RunOptions::default()
         }
     }

@@ -15,6 +15,7 @@ use crate::image::{Image, PixelFormat};
 use crate::nff;
 use crate::pc::card::{Card, PRINTER_PORT_BYTES_PER_SECOND};
 use crate::pc::encode::{self, flags, EncodeError, EncodeOptions, StartParams};
+use crate::pc::motion::{self, Motion, MotionError, MotionScript};
 use crate::pc::program::{Frame, FrameWriter, PcConfig, PcProgram, PcResults, Written};
 use crate::report::{self, HostFigures, NodeEnd, Report, ReportInputs, ReportSink, RunInfo};
 use crate::scene::{Scene, Shape};
@@ -173,6 +174,25 @@ pub struct RunOptions {
     pub backend: Backend,
     /// The self-intersection epsilon sent in START, scene units.
     pub epsilon: f64,
+    /// Motion picture coherence (START flag bit 2; thesis §5.2, `docs/coherence.md`):
+    /// frames after the first re-trace only the pixels the moved objects can change.
+    /// Off: every frame is re-rendered in full (the exact result the method is judged
+    /// against).
+    pub coherence: bool,
+    /// Spheres the random motion moves (START's optional count: the first `n` of the
+    /// root's mover table); `None`: all of them.
+    pub moving: Option<u32>,
+    /// The illumination nets' threshold (START's optional scalar); `None`: the root's
+    /// default, `ppds_root::DEFAULT_NET_THRESHOLD`.
+    pub net_threshold: Option<f64>,
+    /// A motion script (`pc::motion`), sent by the PC as MOTION messages; `None`: the
+    /// root's seeded random motion.
+    pub motion: Option<PathBuf>,
+    /// The thesis's local-first search of remote spaces (START flag bit 1).
+    pub local_first: bool,
+    /// With `coherence`: run the same motion again as a full re-render and report each
+    /// frame against it (time, speed-up, differing pixels, PSNR).
+    pub check_against_full: bool,
 }
 
 impl Default for RunOptions {
@@ -199,6 +219,12 @@ impl Default for RunOptions {
             max_pixels: st.max_pixels,
             backend: Backend::Timed,
             epsilon: st.epsilon,
+            coherence: false,
+            moving: None,
+            net_threshold: None,
+            motion: None,
+            local_first: false,
+            check_against_full: false,
         }
     }
 }
@@ -294,6 +320,8 @@ pub enum RunError {
     Io(String),
     /// The network could not be built.
     Setup(String),
+    /// The motion script is bad (file, line, what).
+    Motion(MotionError),
     /// The run started but did not finish cleanly; what it produced is kept (frames
     /// finished before the failure are written).
     Failed(Box<RunSummary>),
@@ -310,6 +338,7 @@ impl fmt::Display for RunError {
             RunError::Topology(e) => write!(f, "{e}"),
             RunError::Encode(e) => write!(f, "{e}"),
             RunError::Memory(e) => write!(f, "{e}"),
+            RunError::Motion(e) => write!(f, "{e}"),
             RunError::Failed(s) => {
                 let o = &s.report.outcome;
                 write!(
@@ -822,11 +851,113 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary, RunError> {
     }
 }
 
-/// Runs `opts` with `firmware` on the nodes.
+/// Runs `opts` with `firmware` on the nodes; with `check_against_full`, runs the same
+/// motion again as a full re-render and adds the comparison to the report.
 ///
 /// # Errors
 /// See [`RunError`].
 pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, RunError> {
+    if !opts.check_against_full {
+        return run_once(opts, firmware);
+    }
+    if !opts.coherence {
+        return Err(RunError::Options(
+            "--check-against-full compares a coherence run with the full re-render of the same motion: add --coherence".into(),
+        ));
+    }
+    let first = RunOptions {
+        json: None,
+        keep_frames: true,
+        ..opts.clone()
+    };
+    let mut summary = match run_once(&first, firmware) {
+        Ok(s) => s,
+        Err(RunError::Failed(s)) => {
+            write_json(opts, &s.report)?;
+            return Err(RunError::Failed(s));
+        }
+        Err(e) => return Err(e),
+    };
+    if opts.progress {
+        eprintln!("ppds: --check-against-full: the same motion again, re-rendered in full");
+    }
+    let full = RunOptions {
+        coherence: false,
+        check_against_full: false,
+        out: None,
+        trace: None,
+        json: None,
+        keep_frames: true,
+        ..opts.clone()
+    };
+    match run_once(&full, firmware) {
+        Ok(f) => {
+            let errors: Vec<_> = summary
+                .frames
+                .iter()
+                .zip(&f.frames)
+                .filter_map(|(a, b)| a.image.compare(&b.image).ok())
+                .collect();
+            summary.report.add_check(&f.report, &errors);
+        }
+        Err(e) => {
+            let what = format!("--check-against-full: the full re-render did not finish: {e}");
+            summary.report.outcome.ok = false;
+            summary.report.outcome.error = Some(what);
+            write_json(opts, &summary.report)?;
+            return Err(RunError::Failed(Box::new(summary)));
+        }
+    }
+    if !opts.keep_frames {
+        summary.frames.clear();
+    }
+    write_json(opts, &summary.report)?;
+    Ok(summary)
+}
+
+fn write_json(opts: &RunOptions, rep: &Report) -> Result<(), RunError> {
+    if let Some(path) = &opts.json {
+        std::fs::write(path, rep.to_json() + "\n").map_err(|e| {
+            RunError::Io(format!("{}: cannot write the report: {e}", path.display()))
+        })?;
+    }
+    Ok(())
+}
+
+/// The motion `opts` asks for, checked against the scene: the [`Motion`] and the
+/// spheres that can move.
+fn motion_of(opts: &RunOptions, scene: &Scene) -> Result<(Motion, u32), RunError> {
+    let movers = motion::movers(scene).len() as u32;
+    let m = match &opts.motion {
+        Some(path) => {
+            if opts.moving.is_some() {
+                return Err(RunError::Options(
+                    "--moving sets how many spheres the random motion moves; a motion script (--motion) names the objects it moves".into(),
+                ));
+            }
+            Motion::Script(MotionScript::read_file(path).map_err(RunError::Motion)?)
+        }
+        None => {
+            if let Some(n) = opts.moving {
+                if n == 0 || n > movers {
+                    return Err(RunError::Options(format!(
+                        "--moving {n}: the scene has {movers} sphere(s) that can move (only spheres move, the first {}); give 1 to {movers}",
+                        ppds_protocol::motion::MAX_MOVERS
+                    )));
+                }
+            }
+            Motion::Random {
+                seed: opts.seed,
+                speed: opts.speed,
+                moving: opts.moving,
+            }
+        }
+    };
+    Ok((m, movers))
+}
+
+/// One run of `opts` (no comparison run).
+fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, RunError> {
     let (mut scene, scene_name, scene_warnings) = load_scene(opts.scene.as_deref())?;
     if opts.progress {
         for w in &scene_warnings {
@@ -874,6 +1005,18 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
             opts.speed
         )));
     }
+    if let Some(t) = opts.net_threshold {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(RunError::Options(format!(
+                "net threshold {t} must be a finite weight, at least 0"
+            )));
+        }
+    }
+    let (motion, movers) = motion_of(opts, &scene)?;
+    let motion_name = match &motion {
+        Motion::Script(s) => format!("script {}", s.name),
+        Motion::Random { .. } => "random".to_string(),
+    };
     let topology = match (&opts.topology, opts.workers) {
         (Some(_), Some(_)) => {
             return Err(RunError::Options(
@@ -897,9 +1040,21 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
     } else {
         PixelFormat::Grey
     };
+    let mut start_flags = if opts.rgb { flags::RGB } else { 0 };
+    if opts.motion.is_none() {
+        start_flags |= flags::RANDOM_MOTION;
+    }
+    if opts.coherence {
+        start_flags |= flags::COHERENCE;
+    }
+    if opts.local_first {
+        start_flags |= flags::LOCAL_FIRST;
+    }
     let start = StartParams {
+        moving: opts.moving,
+        net_threshold: opts.net_threshold,
         frames,
-        flags: if opts.rgb { flags::RGB } else { 0 } | flags::RANDOM_MOTION,
+        flags: start_flags,
         block_rows: opts.block_rows,
         max_pixels: opts.max_pixels,
         epsilon: opts.epsilon,
@@ -931,6 +1086,18 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
         None => None,
     };
     let wall = Instant::now();
+    // The PC's MOTION messages, one per frame after the first (scripted motion only).
+    let motion_messages: Vec<Vec<u32>> = match &motion {
+        Motion::Script(_) => motion
+            .frame_moves::<F::Wire>(&scene, frames)
+            .map_err(RunError::Motion)?
+            .iter()
+            .enumerate()
+            .map(|(k, m)| encode::motion::<F::Wire>(root as u32, k as u32 + 1, m))
+            .collect::<Result<_, _>>()
+            .map_err(RunError::Encode)?,
+        Motion::Random { .. } => Vec::new(),
+    };
     let pc = PcProgram::new(
         PcConfig {
             root: root as u32,
@@ -943,7 +1110,8 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
         },
         stream,
         writer.as_ref().and_then(FrameWriter::sender),
-    );
+    )
+    .with_motion(motion_messages);
     let card = Card::new(pc, opts.printer_rate).map_err(RunError::Options)?;
     let tiles = Tiles::for_network(topology.node_count() as u32, root as u32);
 
@@ -966,6 +1134,12 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
             printer_port_bytes_per_second: opts.printer_rate,
             cycles_per_second: c40_sim::time::CYCLES_PER_SECOND,
             link_word_cycles: 0,
+            coherence: opts.coherence,
+            motion: motion_name.clone(),
+            moving: opts.moving,
+            movers,
+            net_threshold: opts.net_threshold,
+            local_first: opts.local_first,
         };
         return run_functional(
             firmware,
@@ -1017,6 +1191,12 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
         printer_port_bytes_per_second: opts.printer_rate,
         cycles_per_second: c40_sim::time::CYCLES_PER_SECOND,
         link_word_cycles: timing.word_cycles,
+        coherence: opts.coherence,
+        motion: motion_name,
+        moving: opts.moving,
+        movers,
+        net_threshold: opts.net_threshold,
+        local_first: opts.local_first,
     };
     let header = TraceHeader {
         seed: opts.seed as u64,

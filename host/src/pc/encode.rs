@@ -47,6 +47,14 @@ pub struct StartParams {
     pub seed: u32,
     /// Motion speed (scene units per frame) of the random motion.
     pub speed: f64,
+    /// START's first optional word: how many spheres the random motion moves (the first
+    /// `n` of the root's mover table; 0 means all). `None` leaves it out (all move),
+    /// unless `net_threshold` is given, which needs it written (as 0).
+    pub moving: Option<u32>,
+    /// START's second optional word: the illumination nets' threshold (thesis §5.2.2: a
+    /// reflected or refracted contribution above it puts its source on the net). `None`
+    /// leaves it out: the root's default (`ppds_root::DEFAULT_NET_THRESHOLD`).
+    pub net_threshold: Option<f64>,
 }
 
 impl Default for StartParams {
@@ -62,6 +70,8 @@ impl Default for StartParams {
             epsilon: 1e-4,
             seed: 0,
             speed: 1.0,
+            moving: None,
+            net_threshold: None,
         }
     }
 }
@@ -302,15 +312,57 @@ pub fn encode_scene<S: Scalar>(
         m.put(root, &mut out)?;
     }
     let st = &opts.start;
-    Msg::<S>::new(MsgType::Start)
+    let mut start = Msg::<S>::new(MsgType::Start)
         .int(st.frames)
         .int(st.flags)
         .int(st.block_rows)
         .int(st.max_pixels)
         .s(st.epsilon)
         .int(st.seed)
-        .s(st.speed)
-        .put(root, &mut out)?;
+        .s(st.speed);
+    // The optional words, in the root's order: the moving count, then the threshold.
+    if st.moving.is_some() || st.net_threshold.is_some() {
+        start = start.int(st.moving.unwrap_or(0));
+    }
+    if let Some(t) = st.net_threshold {
+        start = start.s(t);
+    }
+    start.put(root, &mut out)?;
+    Ok(out)
+}
+
+/// The most objects one `MOTION` message may move (the root's buffer,
+/// `ppds_root::MAX_MOTION`).
+pub const MAX_MOTION: usize = ppds_root::MAX_MOTION as usize;
+
+/// The `MOTION` message for `frame` (the firmware's count, from 0; frame 0 never moves):
+/// `frame, n, n × (id, x, y, z)`, the new centres in the scalar format `S`
+/// (`docs/protocol.md`, "PC → root during an animation").
+///
+/// # Errors
+/// More than [`MAX_MOTION`] objects.
+pub fn motion<S: Scalar>(
+    root: u32,
+    frame: u32,
+    moves: &[(u32, DVec3)],
+) -> Result<Vec<u32>, EncodeError> {
+    if moves.len() > MAX_MOTION {
+        return Err(EncodeError::TooLong {
+            what: format!(
+                "the motion of frame {} ({} objects, at most {MAX_MOTION})",
+                frame + 1,
+                moves.len()
+            ),
+        });
+    }
+    let mut m = Msg::<S>::new(MsgType::Motion)
+        .int(frame)
+        .int(moves.len() as u32);
+    for &(id, c) in moves {
+        m = m.int(id).v3(c);
+    }
+    let mut out = Vec::new();
+    m.put(root, &mut out)?;
     Ok(out)
 }
 
@@ -570,6 +622,8 @@ mod tests {
                         epsilon: r.s(),
                         seed: r.int(),
                         speed: r.s(),
+                        moving: (!r.done()).then(|| r.int()),
+                        net_threshold: (!r.done()).then(|| r.s()),
                     });
                 }
                 other => panic!("unexpected {other}"),

@@ -134,6 +134,8 @@ pub struct PcProgram {
     writer: Option<Sender<Frame>>,
     started: Instant,
     results: PcResults,
+    /// `MOTION` messages, one per frame after the first (scripted motion).
+    motion: Vec<Vec<u32>>,
 }
 
 impl PcProgram {
@@ -158,7 +160,18 @@ impl PcProgram {
             writer,
             started: Instant::now(),
             results: PcResults::default(),
+            motion: Vec::new(),
         }
+    }
+
+    /// The PC moves the objects (scripted motion, `START` without the random-motion
+    /// flag): `messages[k]` is the `MOTION` message of the frame after frame `k + 1`,
+    /// sent as soon as frame `k + 1`'s `FRAMEDONE` has arrived — an interactive PC
+    /// decides the next frame's motion once it has seen the frame (the root waits for
+    /// it before moving anything).
+    pub fn with_motion(mut self, messages: Vec<Vec<u32>>) -> PcProgram {
+        self.motion = messages;
+        self
     }
 
     /// Frames finished so far.
@@ -340,6 +353,11 @@ impl PcProgram {
                 "ppds: frame {frame}/{} done · emulated {emu:.3} s · wall {wall:.1} s · {rate:.2}× real time",
                 self.cfg.frames
             );
+        }
+        if frame < self.cfg.frames {
+            if let Some(m) = self.motion.get(frame as usize - 1) {
+                self.out.extend_from_slice(m);
+            }
         }
         if frame == self.cfg.frames && !self.stop_queued {
             self.stop_queued = true;
@@ -598,6 +616,28 @@ mod tests {
         );
         assert_eq!(t0.last_message, 110 + 10 * (12 + 10 + 6 - 1));
         assert_eq!(r.timings[1].root_frame, 1);
+    }
+
+    #[test]
+    fn motion_goes_out_after_each_frame_but_the_last() {
+        let m1 = vec![11, 12];
+        let m2 = vec![21];
+        let mut p = PcProgram::new(PcConfig { frames: 3, ..cfg() }, vec![1], None)
+            .with_motion(vec![m1.clone(), m2.clone()]);
+        let drain = |p: &mut PcProgram| std::iter::from_fn(|| p.next_word(0)).collect::<Vec<_>>();
+        assert_eq!(drain(&mut p), vec![1], "no motion before frame 1 is done");
+        let mut t = 0;
+        feed(&mut p, &msg(MsgType::FrameDone, &[0, 0]), &mut t);
+        assert_eq!(drain(&mut p), m1);
+        feed(&mut p, &msg(MsgType::FrameDone, &[1, 0]), &mut t);
+        assert_eq!(drain(&mut p), m2);
+        feed(&mut p, &msg(MsgType::FrameDone, &[2, 0]), &mut t);
+        assert_eq!(
+            drain(&mut p),
+            encode::stop(0).to_vec(),
+            "STOP, no motion, after the last"
+        );
+        assert!(p.take_results().stop_sent);
     }
 
     #[test]

@@ -63,6 +63,20 @@ pub struct RunInfo {
     pub cycles_per_second: u64,
     /// Comm-port cycles per word.
     pub link_word_cycles: Cycle,
+    /// Motion picture coherence (START flag bit 2): frames after the first re-trace only
+    /// the pixels the moved objects can change (thesis §5.2); else every frame is a full
+    /// re-render.
+    pub coherence: bool,
+    /// The motion: `random` (the root's, thesis §4.5) or `script FILE`.
+    pub motion: String,
+    /// Spheres the random motion moves (`None`: all of them).
+    pub moving: Option<u32>,
+    /// Spheres that can move (the root's mover table: the scene's first 512 spheres).
+    pub movers: u32,
+    /// The illumination nets' threshold sent in START (`None`: the root's default).
+    pub net_threshold: Option<f64>,
+    /// The thesis's local-first search of remote spaces (START flag bit 1).
+    pub local_first: bool,
 }
 
 /// How the run ended.
@@ -208,8 +222,15 @@ pub struct Period {
     /// Cycle the root sent the frame's FRAMEDONE (`note::FRAME_DONE`): every pixel of the
     /// frame had reached it.
     pub root_done: Option<Cycle>,
-    /// Pixels the PC received.
+    /// Pixels the PC received: the pixels traced (re-traced, with coherence) in the frame.
     pub pixels_received: Option<u64>,
+    /// IMAGE blocks the PC received.
+    pub blocks_received: Option<u64>,
+    /// `1 − pixels_received ÷ image pixels`: the share of the image not re-traced (thesis
+    /// §6.1's coherence; 0 for a full re-render, and for the first frame).
+    pub coherence: Option<f64>,
+    /// The frame against the full re-render of the same motion (`--check-against-full`).
+    pub check: Option<FrameCheck>,
     /// Where the time went.
     pub split: Split,
     /// Per node.
@@ -220,6 +241,42 @@ pub struct Period {
     pub messages: Vec<MessageCount>,
     /// The printer port.
     pub printer_port: PrinterPeriod,
+}
+
+/// A coherence frame against the full re-render of the same frame (a second run of the
+/// same motion without coherence, `ppds run --check-against-full`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FrameCheck {
+    /// The full re-render's emulated time of the frame, seconds (0 on the functional
+    /// backend).
+    pub full_seconds: f64,
+    /// `full_seconds ÷` this frame's `seconds` (`None` without times).
+    pub speedup: Option<f64>,
+    /// Pixels that differ from the full re-render's frame.
+    pub differing: u64,
+    /// Largest difference of one value (grey level or RGB channel).
+    pub max_diff: u8,
+    /// PSNR against the full re-render, dB (`None` when identical).
+    pub psnr_db: Option<f64>,
+}
+
+/// The animation against its full re-render, frames 2 to the last
+/// (`--check-against-full`; the thesis's "reduction" of §6.2.5 and targets.md's
+/// coherence-speedup).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CheckSummary {
+    /// Emulated seconds of frames 2.. with coherence.
+    pub coherence_seconds: f64,
+    /// Emulated seconds of frames 2.. re-rendered in full.
+    pub full_seconds: f64,
+    /// `full_seconds ÷ coherence_seconds` (`None` without times or frames).
+    pub speedup: Option<f64>,
+    /// The most pixels of one frame that differ from the full re-render.
+    pub max_differing: u64,
+    /// The lowest PSNR of a frame, dB (`None` when every frame is identical).
+    pub min_psnr_db: Option<f64>,
+    /// The full re-render's report has its own per-frame figures; its totals here.
+    pub full_emulated_seconds: f64,
 }
 
 /// A node's memory.
@@ -303,6 +360,8 @@ pub struct Report {
     pub card: CardFigures,
     /// Host measurements (not deterministic).
     pub host: HostFigures,
+    /// The run against its full re-render (`--check-against-full`).
+    pub check: Option<CheckSummary>,
 }
 
 /// The card's own figures.
@@ -481,6 +540,9 @@ impl Report {
                 root_start: None,
                 root_done: None,
                 pixels_received: None,
+                blocks_received: None,
+                coherence: None,
+                check: None,
                 split: Split {
                     worker_compute: mean(|n| n.compute),
                     worker_wait: mean(|n| n.wait),
@@ -511,6 +573,7 @@ impl Report {
         let periods = sink.periods();
         let work = sink.work();
         let empty = PeriodAcc::default();
+        let image = inp.info.width as u64 * inp.info.height as u64;
         let mut frames = Vec::new();
         let mut start = 0;
         for (k, &end) in ends.iter().enumerate() {
@@ -523,6 +586,8 @@ impl Report {
                 f.first_message = Some(t.first_message);
                 f.last_message = Some(t.last_message);
                 f.pixels_received = Some(t.pixels_received);
+                f.blocks_received = Some(t.blocks);
+                f.coherence = Some(coherence(t.pixels_received, image));
             }
             frames.push(f);
             start = end;
@@ -543,6 +608,13 @@ impl Report {
         }
         let mut totals = period(None, 0, run_end, &all, &all_work);
         totals.pixels_received = Some(inp.pc.timings.iter().map(|t| t.pixels_received).sum());
+        totals.blocks_received = Some(inp.pc.timings.iter().map(|t| t.blocks).sum());
+        totals.coherence = (!inp.pc.timings.is_empty()).then(|| {
+            coherence(
+                totals.pixels_received.unwrap_or(0),
+                image * inp.pc.timings.len() as u64,
+            )
+        });
         totals.first_message = inp.pc.timings.first().map(|t| t.first_message);
         totals.last_message = inp.pc.timings.last().map(|t| t.last_message);
         let memory = (0..n_nodes)
@@ -608,6 +680,7 @@ impl Report {
             memory,
             card: inp.card.into(),
             host,
+            check: None,
         }
     }
 
@@ -618,9 +691,54 @@ impl Report {
         serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
     }
 
+    /// Adds the comparison with the full re-render of the same motion (`full`, a run of
+    /// the same options without coherence): per frame its time, the speed-up and
+    /// `errors[k]` (this run's frame `k` against the full run's), and the summary over
+    /// frames 2.. (frame 1 is the same full render in both runs).
+    pub fn add_check(&mut self, full: &Report, errors: &[crate::image::Comparison]) {
+        let timed = self.run.backend == "timed";
+        let n = self.frames.len().min(full.frames.len()).min(errors.len());
+        for k in 0..n {
+            let c = &errors[k];
+            let f = full.frames[k].seconds;
+            let own = self.frames[k].seconds;
+            self.frames[k].check = Some(FrameCheck {
+                full_seconds: f,
+                speedup: (timed && own > 0.0).then(|| f / own),
+                differing: c.differing as u64,
+                max_diff: c.max_diff,
+                psnr_db: c.psnr.is_finite().then_some(c.psnr),
+            });
+        }
+        let coherence_seconds: f64 = self.frames[1.min(n)..n].iter().map(|p| p.seconds).sum();
+        let full_seconds: f64 = full.frames[1.min(n)..n].iter().map(|p| p.seconds).sum();
+        let later = &errors[1.min(n)..n];
+        self.check = Some(CheckSummary {
+            coherence_seconds,
+            full_seconds,
+            speedup: (timed && coherence_seconds > 0.0).then(|| full_seconds / coherence_seconds),
+            max_differing: later.iter().map(|c| c.differing as u64).max().unwrap_or(0),
+            min_psnr_db: later
+                .iter()
+                .map(|c| c.psnr)
+                .filter(|p| p.is_finite())
+                .reduce(f64::min),
+            full_emulated_seconds: full.host.emulated_seconds,
+        });
+    }
+
     /// The report as a readable table.
     pub fn table(&self) -> String {
         table::render(self)
+    }
+}
+
+/// `1 − traced ÷ image`: the share of an image not traced (thesis §6.1).
+pub fn coherence(traced: u64, image: u64) -> f64 {
+    if image == 0 {
+        0.0
+    } else {
+        1.0 - traced as f64 / image as f64
     }
 }
 

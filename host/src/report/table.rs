@@ -19,9 +19,14 @@ fn frame_row(out: &mut String, label: &str, p: &Period) {
         .filter(|n| n.role == "worker")
         .map(|n| n.pixels.to_string())
         .collect();
+    let traced = p.pixels_received.map_or("-".to_string(), |n| n.to_string());
+    let coh = p
+        .coherence
+        .map_or("-".to_string(), |c| format!("{:.1}%", 100.0 * c));
+    let blocks = p.blocks_received.map_or("-".to_string(), |n| n.to_string());
     let _ = writeln!(
         out,
-        "{label:>6} {:>11.3} {:>8} {:>7} {:>10.3} {:>11.3} {:>7} {:>10} {:>11.3}  {}",
+        "{label:>6} {:>11.3} {traced:>9} {coh:>6} {blocks:>6} {:>8} {:>7} {:>10.3} {:>11.3} {:>7} {:>10} {:>11.3}  {}",
         ms(p.cycles),
         pct(p.split.worker_compute, c),
         pct(p.split.worker_wait, c),
@@ -46,9 +51,12 @@ pub fn render(r: &Report) -> String {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
-        "{:>6} {:>11} {:>8} {:>7} {:>10} {:>11} {:>7} {:>10} {:>11}  {}",
+        "{:>6} {:>11} {:>9} {:>6} {:>6} {:>8} {:>7} {:>10} {:>11} {:>7} {:>10} {:>11}  {}",
         "frame",
         "time ms",
+        "traced",
+        "coh",
+        "blocks",
         "compute",
         "wait",
         "links ms",
@@ -67,9 +75,62 @@ pub fn render(r: &Report) -> String {
     frame_row(&mut out, "total", &r.totals);
     let _ = writeln!(
         out,
-        "  compute and wait: mean over workers, % of the frame; links ms: word transfer summed over links;\n  bytes/rate: printer-port bytes ÷ {} B/s in ms (frame 1 includes loading the scene)",
+        "  traced: pixels traced (re-traced) in the frame; coh: 1 − traced ÷ image (thesis §6.1); blocks: IMAGE blocks;\n  compute and wait: mean over workers, % of the frame; links ms: word transfer summed over links;\n  bytes/rate: printer-port bytes ÷ {} B/s in ms (frame 1 includes loading the scene)",
         i.printer_port_bytes_per_second
     );
+    let _ = writeln!(
+        out,
+        "  animation: {}, motion {}{}{}{}",
+        if i.coherence {
+            "motion picture coherence"
+        } else {
+            "full re-render of every frame"
+        },
+        i.motion,
+        match i.moving {
+            Some(n) => format!(", {n} of {} spheres moving", i.movers),
+            None => format!(", all {} spheres moving", i.movers),
+        },
+        i.net_threshold
+            .map_or(String::new(), |t| format!(", net threshold {t}")),
+        if i.local_first {
+            ", local-first search"
+        } else {
+            ""
+        }
+    );
+    if r.frames.iter().any(|f| f.check.is_some()) {
+        let _ = writeln!(
+            out,
+            "\nagainst the full re-render of the same motion\n{:>6} {:>11} {:>11} {:>9} {:>10} {:>5} {:>9}",
+            "frame", "coh ms", "full ms", "speed-up", "differing", "max", "PSNR dB"
+        );
+        for f in &r.frames {
+            let Some(c) = &f.check else { continue };
+            let _ = writeln!(
+                out,
+                "{:>6} {:>11.3} {:>11.3} {:>9} {:>10} {:>5} {:>9}",
+                f.frame.unwrap_or(0),
+                f.seconds * 1000.0,
+                c.full_seconds * 1000.0,
+                c.speedup.map_or("-".into(), |x| format!("{x:.2}×")),
+                c.differing,
+                c.max_diff,
+                c.psnr_db.map_or("identical".into(), |p| format!("{p:.2}"))
+            );
+        }
+        if let Some(s) = &r.check {
+            let _ = writeln!(
+                out,
+                "frames 2..: {:.3} s with coherence, {:.3} s in full, speed-up {}; at most {} pixels differ in a frame, lowest PSNR {}",
+                s.coherence_seconds,
+                s.full_seconds,
+                s.speedup.map_or("-".into(), |x| format!("{x:.2}×")),
+                s.max_differing,
+                s.min_psnr_db.map_or("- (identical)".into(), |p| format!("{p:.2} dB"))
+            );
+        }
+    }
 
     let _ = writeln!(
         out,

@@ -74,7 +74,14 @@ pub struct Config {
 }
 
 impl Config {
-    pub fn new(scene: Scene, width: u32, height: u32, frames: u32, coherence: bool, motion: Motion) -> Config {
+    pub fn new(
+        scene: Scene,
+        width: u32,
+        height: u32,
+        frames: u32,
+        coherence: bool,
+        motion: Motion,
+    ) -> Config {
         Config {
             scene,
             width,
@@ -156,7 +163,9 @@ impl Pc {
             p.push(id);
             p.extend(c.iter().map(|&v| s(v)));
         }
-        let mut v = Header::new(0, MsgType::Motion, PC, p.len() as u32).words().to_vec();
+        let mut v = Header::new(0, MsgType::Motion, PC, p.len() as u32)
+            .words()
+            .to_vec();
         v.extend(p);
         v
     }
@@ -174,7 +183,8 @@ impl Device for Pc {
             self.inbox.push(w);
         }
         while self.inbox.len() >= 4 {
-            let h = Header::from_words([self.inbox[0], self.inbox[1], self.inbox[2], self.inbox[3]]);
+            let h =
+                Header::from_words([self.inbox[0], self.inbox[1], self.inbox[2], self.inbox[3]]);
             let len = h.length as usize;
             if self.inbox.len() < 4 + len {
                 break;
@@ -187,7 +197,10 @@ impl Device for Pc {
                     for y in y0..=y1 {
                         for x in x0..=x1 {
                             let k = (y * self.width + x) as usize;
-                            assert!(!self.cur_received[k], "pixel ({x}, {y}) arrived twice in a frame");
+                            assert!(
+                                !self.cur_received[k],
+                                "pixel ({x}, {y}) arrived twice in a frame"
+                            );
                             self.cur_received[k] = true;
                             self.frame[k] = body[i];
                             i += 1;
@@ -210,7 +223,8 @@ impl Device for Pc {
                             self.out.extend(m);
                         }
                     } else {
-                        self.out.extend(Header::new(0, MsgType::Stop, PC, 0).words());
+                        self.out
+                            .extend(Header::new(0, MsgType::Stop, PC, 0).words());
                     }
                 }
                 other => panic!("the PC got {other:?}"),
@@ -245,7 +259,11 @@ fn net_config(t: &Topology, me: usize) -> NetConfig {
         root: t.root() as u32,
         nodes: t.node_count() as u32,
         routes: table,
-        pc_port: if me == t.root() { pc.port.number() } else { NO_ROUTE },
+        pc_port: if me == t.root() {
+            pc.port.number()
+        } else {
+            NO_ROUTE
+        },
     }
 }
 
@@ -257,7 +275,8 @@ pub fn ppds_with(workers: usize) -> Topology {
     }
     let mut spec = full.spec().clone();
     spec.nodes = workers + 1;
-    spec.links.retain(|l| l.a.node <= workers && l.b.node <= workers);
+    spec.links
+        .retain(|l| l.a.node <= workers && l.b.node <= workers);
     let _ = Port::new(0);
     Topology::new(spec).unwrap()
 }
@@ -273,7 +292,11 @@ pub fn grid_3x2() -> Topology {
 fn stream(cfg: &Config) -> Vec<u32> {
     let mut flags = 0;
     let (seed, speed, moving) = match &cfg.motion {
-        Motion::Random { seed, speed, moving } => {
+        Motion::Random {
+            seed,
+            speed,
+            moving,
+        } => {
             flags |= encode::flags::RANDOM_MOTION;
             (*seed, *speed, *moving)
         }
@@ -293,27 +316,16 @@ fn stream(cfg: &Config) -> Vec<u32> {
         epsilon: 1e-4,
         seed,
         speed,
+        // START's optional words: the moving count, then the threshold.
+        moving: Some(moving),
+        net_threshold: cfg.threshold,
     };
     let opts = EncodeOptions {
         root: 0,
         size: Some((cfg.width, cfg.height)),
         start,
     };
-    let mut words = encode::encode_scene::<F40>(&cfg.scene, &opts).unwrap();
-    // START is last: re-send it with the optional words.
-    let start_words = 4 + 7;
-    let at = words.len() - start_words;
-    let h = Header::from_words([words[at], words[at + 1], words[at + 2], words[at + 3]]);
-    assert_eq!(h.msg_type(), Some(MsgType::Start));
-    let mut payload: Vec<u32> = words[at + 4..].to_vec();
-    words.truncate(at);
-    payload.push(moving);
-    if let Some(t) = cfg.threshold {
-        payload.push(s(t));
-    }
-    words.extend(Header::new(0, MsgType::Start, PC, payload.len() as u32).words());
-    words.extend(payload);
-    words
+    encode::encode_scene::<F40>(&cfg.scene, &opts).unwrap()
 }
 
 /// Runs the animation on the emulator.
@@ -352,33 +364,57 @@ pub fn run(cfg: &Config) -> Run {
             notes: vec![],
         },
     };
-    net.attach_device(pc.node, pc.port.number(), Box::new(dev)).unwrap();
+    net.attach_device(pc.node, pc.port.number(), Box::new(dev))
+        .unwrap();
     let mut out = net.run();
     if let Err(e) = &out.result {
         if std::env::var("COH_DEBUG").is_ok() {
             for (i, n) in out.nodes.iter().enumerate() {
                 eprintln!("node {i}: {:?}", n.core.annotations);
-                let g: Vec<u32> = (0..40).map(|k| n.core.memory.peek(0x30_2040 + k).unwrap_or(0)).collect();
+                let g: Vec<u32> = (0..40)
+                    .map(|k| n.core.memory.peek(0x30_2040 + k).unwrap_or(0))
+                    .collect();
                 eprintln!("  G: {g:?}");
-                let mb = if i == 0 { 0x30_2040 + 0x100 } else { 0x30_2040 + 64 + 132 };
-                let q: Vec<(u32, u32)> = (0..6).map(|p| (n.core.memory.peek(mb + p * 130).unwrap_or(0), n.core.memory.peek(mb + p * 130 + 1).unwrap_or(0))).collect();
+                let mb = if i == 0 {
+                    0x30_2040 + 0x100
+                } else {
+                    0x30_2040 + 64 + 132
+                };
+                let q: Vec<(u32, u32)> = (0..6)
+                    .map(|p| {
+                        (
+                            n.core.memory.peek(mb + p * 130).unwrap_or(0),
+                            n.core.memory.peek(mb + p * 130 + 1).unwrap_or(0),
+                        )
+                    })
+                    .collect();
                 eprintln!("  queues: {q:?}");
                 eprintln!("  dma: {:?}", n.core.dma);
                 // The queue entries in flight: (src, len, done, from).
                 for (p, (h, t)) in q.iter().enumerate() {
                     for e in *h..*t {
                         let a = mb + p as u32 * 130 + 2 + (e % 32) * 4;
-                        let w: Vec<u32> = (0..4).map(|k| n.core.memory.peek(a + k).unwrap_or(0)).collect();
+                        let w: Vec<u32> = (0..4)
+                            .map(|k| n.core.memory.peek(a + k).unwrap_or(0))
+                            .collect();
                         eprintln!("  port {p} entry {e}: {w:?}");
                     }
                 }
             }
             let pc = out.devices[0].as_any().downcast_mut::<Pc>().unwrap();
-            eprintln!("pc: {} frames, {} words left to send", pc.run.frames.len(), pc.out.len());
+            eprintln!(
+                "pc: {} frames, {} words left to send",
+                pc.run.frames.len(),
+                pc.out.len()
+            );
         }
         panic!("{e}");
     }
-    let notes = out.nodes.iter().map(|n| n.core.annotations.clone()).collect();
+    let notes = out
+        .nodes
+        .iter()
+        .map(|n| n.core.annotations.clone())
+        .collect();
     let pc = out.devices[0].as_any().downcast_mut::<Pc>().unwrap();
     let mut run = std::mem::replace(
         &mut pc.run,
@@ -423,12 +459,22 @@ pub fn frame_scenes(cfg: &Config) -> Vec<Scene> {
     let mut out = vec![scene.clone()];
     let movers = spheres(&scene);
     match &cfg.motion {
-        Motion::Random { seed, speed, moving } => {
-            let n = if *moving == 0 { movers.len() } else { (*moving as usize).min(movers.len()) };
+        Motion::Random {
+            seed,
+            speed,
+            moving,
+        } => {
+            let n = if *moving == 0 {
+                movers.len()
+            } else {
+                (*moving as usize).min(movers.len())
+            };
             let mut motion = RandomMotion::<F40>::new(*seed, F40::from_f64(*speed));
             let mut centers: Vec<[F40; 3]> = movers[..n]
                 .iter()
-                .map(|(_, c)| [F40::from_f64(c.x), F40::from_f64(c.y), F40::from_f64(c.z)].map(stored))
+                .map(|(_, c)| {
+                    [F40::from_f64(c.x), F40::from_f64(c.y), F40::from_f64(c.z)].map(stored)
+                })
                 .collect();
             for _ in 1..cfg.frames {
                 motion.advance(&mut centers);
@@ -483,7 +529,9 @@ pub fn thesis20() -> Scene {
 
 /// A scene of `scenes/`.
 pub fn scene_file(name: &str) -> Scene {
-    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes").join(name);
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes")
+        .join(name);
     ppds_host::nff::read_file(path).unwrap().scene
 }
 
