@@ -30,7 +30,7 @@ pub use file::{SweepFile, SweepFileError};
 
 /// Whether this build's `ppds run` has the coherence switch (issue 6). Until it has, a
 /// sweep file asking for `coherence = true` is refused when it is read.
-pub const COHERENCE_AVAILABLE: bool = false;
+pub const COHERENCE_AVAILABLE: bool = true;
 
 /// The result file format's name, written into every result.
 pub const FORMAT: &str = "ppds-sweep-result";
@@ -530,6 +530,7 @@ pub fn run_options(
         keep_frames: false,
         rgb: false,
         speed: c.speed,
+        coherence: c.coherence,
         ..RunOptions::default()
     })
 }
