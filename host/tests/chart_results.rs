@@ -58,6 +58,8 @@ fn sample() -> BenchFile {
         functional_wall_seconds: vec![1.0],
         functional_wall_median: 1.0,
         overhead_pairs: vec![5.5],
+        overhead_frames: 2,
+        overhead_timed_wall_seconds: vec![],
         errors: vec![],
     });
     f.accuracy = Some(AccuracySection {
@@ -232,4 +234,94 @@ fn the_results_page_has_every_target_chart_machine_and_kept_section() {
     // Regenerating keeps every section: the page's own headings are generated or kept.
     results::check_kept(&page, hand).unwrap();
     assert!(results::check_kept("## Someone's notes\n", hand).is_err());
+}
+
+fn coherence_run(
+    mode: &str,
+    speed: f64,
+    moving: u32,
+    later: f64,
+    differing: usize,
+) -> CoherenceRun {
+    CoherenceRun {
+        mode: mode.into(),
+        speed,
+        moving,
+        workers: 3,
+        frames: (0..4)
+            .map(|k| CoherenceFrame {
+                seconds: if k == 0 { 8.0 } else { later },
+                retraced: if mode == "full" { 640 * 480 } else { 15_000 },
+                coherence: if mode == "full" || k == 0 { 0.0 } else { 0.95 },
+                differing: if k == 0 { 0 } else { differing },
+                max_diff: if differing > 0 { 3 } else { 0 },
+                psnr_db: (k > 0 && differing > 0).then_some(55.0),
+            })
+            .collect(),
+        wall_seconds: 10.0,
+    }
+}
+
+#[test]
+fn coherence_runs_give_the_speedup_target_and_figures_26_27_30_31() {
+    let mut f = sample();
+    let mut runs = Vec::new();
+    for speed in [1.0, 5.0] {
+        runs.push(coherence_run("full", speed, 20, 7.5, 0));
+        runs.push(coherence_run("coherence", speed, 20, 0.4 * speed, 12));
+        runs.push(coherence_run("local-first", speed, 20, 0.3 * speed, 40));
+    }
+    runs.push(coherence_run("full", 1.0, 5, 7.5, 0));
+    runs.push(coherence_run("coherence", 1.0, 5, 0.2, 3));
+    f.coherence = Some(CoherenceSection {
+        meta: meta("ppds bench --only coherence"),
+        status: "measured".into(),
+        workload: Workload {
+            scene: "thesis-20".into(),
+            width: 640,
+            height: 480,
+            frames: 4,
+            workers: 3,
+            runs: 1,
+        },
+        ground_truth: "the full re-render of the same frame".into(),
+        runs,
+        errors: vec![],
+    });
+    let back = BenchFile::parse(&f.to_json()).unwrap();
+    assert_eq!(back, f);
+    let list = charts(&f, Path::new("results/bench.json"));
+    let files: Vec<&str> = list.iter().map(|c| c.file).collect();
+    for want in [
+        "coherence.svg",
+        "fig26-speed1.svg",
+        "fig27-speed5.svg",
+        "fig30-coherence.svg",
+        "fig31-moving.svg",
+    ] {
+        assert!(files.contains(&want), "{want} in {files:?}");
+    }
+    // The full-re-render-only Figures 26-27 give way to the coherence ones.
+    assert!(!files.contains(&"fig26-27-frames.svg"));
+    let rows = ppds_host::bench::targets::rows(&f);
+    let row = rows.iter().find(|r| r.id == "coherence-speedup").unwrap();
+    // 3 later frames of 7.5 s against 3 of 0.4 s.
+    assert_eq!(row.met, Some(true), "{}", row.figure);
+    assert!(row.figure.starts_with("18.75×"), "{}", row.figure);
+    assert!(row.figure.contains("12 pixels"), "{}", row.figure);
+    let page = results::page(&f, Path::new("results/bench.json"), "c", &list, "");
+    for c in &list {
+        assert!(page.contains(&format!("c/{}", c.file)), "{}", c.file);
+    }
+    assert!(page.contains("local-first"));
+    results::check_kept(&page, "").unwrap();
+    let dir = std::env::temp_dir().join(format!("ppds-coh-chart-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for c in list
+        .iter()
+        .filter(|c| c.file.starts_with("fig3") || c.file == "coherence.svg")
+    {
+        plot::draw(&c.chart, &dir.join(c.file)).unwrap();
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
