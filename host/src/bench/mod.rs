@@ -8,6 +8,7 @@
 //! the command that produced it. Timings are medians over `--runs` runs, and every ratio
 //! compares runs made side by side in the same invocation.
 
+pub mod coherence;
 pub mod external;
 pub mod model;
 pub mod stability;
@@ -367,13 +368,9 @@ fn meta(section: Section, cfg: &Config, started: Instant, machine: Machine, comm
     }
 }
 
-/// The coherence section: the firmware and `ppds run` do not have coherence yet.
-fn coherence(_cfg: &Config) -> CoherenceSection {
-    CoherenceSection {
-        meta: Meta::default(),
-        status: "not measurable yet: ppds run has no coherence option (issue 6: the firmware's motion picture coherence is being written), so frames 2-10 are full re-renders".into(),
-        ..CoherenceSection::default()
-    }
+/// The coherence section (`bench::coherence`).
+fn coherence(cfg: &Config) -> CoherenceSection {
+    coherence::measure(cfg)
 }
 
 /// Runs `sections` and merges them into `file`; after each section, `save` gets the
@@ -436,6 +433,22 @@ pub fn measure(
     }
 }
 
+/// Copies `sections` from `from` into `into` (the sections measured now; the others stay).
+pub fn merge(into: &mut BenchFile, from: &BenchFile, sections: &[Section]) {
+    for s in sections {
+        match s {
+            Section::Speed => into.speed.clone_from(&from.speed),
+            Section::Accuracy => into.accuracy.clone_from(&from.accuracy),
+            Section::Coherence => into.coherence.clone_from(&from.coherence),
+            Section::Memory => into.memory.clone_from(&from.memory),
+            Section::F40 => into.f40.clone_from(&from.f40),
+            Section::Link => into.link_equivalence.clone_from(&from.link_equivalence),
+            Section::Ci => into.ci.clone_from(&from.ci),
+            Section::Stability => into.stability.clone_from(&from.stability),
+        }
+    }
+}
+
 /// The sections the arguments select.
 pub fn selected(a: &BenchArgs) -> Vec<Section> {
     let mut v: Vec<Section> = match &a.only {
@@ -495,8 +508,19 @@ pub fn command(a: &BenchArgs) -> ExitCode {
         );
     }
     let mut failed = None;
+    let fresh = a.fresh;
+    let mut done = 0;
     measure(&cfg, &sections, &mut file, &mut |f| {
-        if let Err(e) = std::fs::write(&out, f.to_json() + "\n") {
+        done += 1;
+        // Merge into the file as it is now, so that benches of other sections running
+        // at the same time keep what they saved meanwhile.
+        let mut now = if fresh {
+            BenchFile::new()
+        } else {
+            BenchFile::read(&out).unwrap_or_else(|_| f.clone())
+        };
+        merge(&mut now, f, &sections[..done.min(sections.len())]);
+        if let Err(e) = std::fs::write(&out, now.to_json() + "\n") {
             failed = Some(format!("{}: cannot write: {e}", out.display()));
         }
     });
@@ -556,6 +580,18 @@ mod tests {
             "cargo run --release -p ppds-host -- bench --only speed --size 320x240 --frames 3 --runs 2 --quanta 5,2000"
         );
         assert!(!section_command(Section::Memory, &cfg).contains("--quanta"));
+    }
+
+    #[test]
+    fn merging_copies_only_the_sections_measured() {
+        let mut a = BenchFile::new();
+        a.memory = Some(model::MemorySection::default());
+        let mut b = BenchFile::new();
+        b.speed = Some(model::SpeedSection::default());
+        b.link_equivalence = Some(model::LinkSection::default());
+        merge(&mut a, &b, &[Section::Speed]);
+        assert!(a.speed.is_some() && a.memory.is_some());
+        assert!(a.link_equivalence.is_none());
     }
 
     #[test]
