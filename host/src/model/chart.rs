@@ -181,27 +181,33 @@ fn slug(g: &str) -> String {
         .collect()
 }
 
-/// The resource model over 1..=`maxp` workers for a group: its counted frames at the
-/// largest measured worker count give the pixels, blocks and printer-port bytes; the
-/// messages waited for are scaled from there in proportion to the blocks per worker.
+/// The resource model over 1..=`maxp` workers for a group: at each P the counted
+/// frames of the nearest measured worker count (the larger on a tie) give the pixels,
+/// blocks and printer-port bytes; the messages waited for are left out (they are a few
+/// per cent of a frame in every measured run).
 fn resource_curve(fit: &Fit, pts: &[Point], g: &str, maxp: usize) -> Vec<(f64, f64)> {
     let v: Vec<&Point> = pts
         .iter()
         .filter(|p| p.group == g && p.frame >= fit.options.from_frame)
         .collect();
-    let Some(top) = v.iter().map(|p| p.workers).max() else {
-        return Vec::new();
-    };
-    let at: Vec<&&Point> = v.iter().filter(|p| p.workers == top).collect();
-    let n = at.len() as f64;
-    let mean = |f: &dyn Fn(&Point) -> f64| at.iter().map(|p| f(p)).sum::<f64>() / n;
-    let pixels = mean(&|p| p.pixels as f64);
-    let blocks = mean(&|p| p.blocks as f64);
-    let bytes = mean(&|p| p.printer_bytes);
+    let measured: std::collections::BTreeSet<usize> = v.iter().map(|p| p.workers).collect();
     (1..=maxp)
         .filter_map(|p| {
+            let near = *measured
+                .iter()
+                .min_by_key(|&&m| (m.abs_diff(p), std::cmp::Reverse(m)))?;
+            let at: Vec<&&Point> = v.iter().filter(|x| x.workers == near).collect();
+            let n = at.len() as f64;
+            let mean = |f: &dyn Fn(&Point) -> f64| at.iter().map(|x| f(x)).sum::<f64>() / n;
             fit.resource
-                .terms(g, p, pixels, blocks, bytes, &super::Counts::new())
+                .terms(
+                    g,
+                    p,
+                    mean(&|x| x.pixels as f64),
+                    mean(&|x| x.blocks as f64),
+                    mean(&|x| x.printer_bytes),
+                    &super::Counts::new(),
+                )
                 .map(|t| (p as f64, t.total))
         })
         .collect()
@@ -243,13 +249,7 @@ pub fn write_charts(
                 .collect(),
             None => Vec::new(),
         };
-        let series = vec![
-            Series {
-                name: format!("measured (mean of frames ≥ {})", fit.options.from_frame),
-                points: m.iter().map(|(k, y)| (*k as f64, *y)).collect(),
-                line: false,
-                color: 0,
-            },
+        let mut series = vec![
             Series {
                 name: format!(
                     "Equation 5, fitted S = {:.5} s (Z = {z:.0}, coherence {:.2})",
@@ -272,7 +272,7 @@ pub fn write_charts(
                 color: 2,
             },
             Series {
-                name: "resource model over P (counts of the largest measured network)".into(),
+                name: "resource model over P (counts of the nearest measured network)".into(),
                 points: resource_curve(fit, pts, g, maxp),
                 line: true,
                 color: 2,
@@ -284,6 +284,13 @@ pub fn write_charts(
                 color: 3,
             },
         ];
+        // The measurements last, on top.
+        series.push(Series {
+            name: format!("measured (mean of frames ≥ {})", fit.options.from_frame),
+            points: m.iter().map(|(k, y)| (*k as f64, *y)).collect(),
+            line: false,
+            color: 0,
+        });
         let p = dir.join(format!("model-{}.svg", slug(g)));
         draw(
             &p,
@@ -314,7 +321,9 @@ pub fn write_charts(
     }];
     let mut k = 0;
     for (g, m) in &measured {
-        if !g.starts_with("thesis-20 ") {
+        // The thesis's configuration: thesis-20 at speed 1 (coherence on and off when the
+        // results have both).
+        if !g.starts_with("thesis-20 ") || !g.contains(" speed 1 ") {
             continue;
         }
         let Some(&t) = fit.eq5.t.get(g) else { continue };
