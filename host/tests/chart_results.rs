@@ -256,6 +256,8 @@ fn coherence_run(
                 differing: if k == 0 { 0 } else { differing },
                 max_diff: if differing > 0 { 3 } else { 0 },
                 psnr_db: (k > 0 && differing > 0).then_some(55.0),
+                differing_from_full: None,
+                psnr_from_full_db: None,
             })
             .collect(),
         wall_seconds: 10.0,
@@ -287,6 +289,7 @@ fn coherence_runs_give_the_speedup_target_and_figures_26_27_30_31() {
         ground_truth: "the full re-render of the same frame".into(),
         runs,
         errors: vec![],
+        crossover: None,
     });
     let back = BenchFile::parse(&f.to_json()).unwrap();
     assert_eq!(back, f);

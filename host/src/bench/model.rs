@@ -70,6 +70,13 @@ pub struct QuantumPoint {
     pub wall_seconds: Vec<f64>,
     /// Their median.
     pub wall_median: f64,
+    /// Host CPU seconds (user + system) of each run: what the run cost the host, less
+    /// sensitive than wall time to the other jobs of a shared machine.
+    #[serde(default)]
+    pub cpu_seconds: Vec<f64>,
+    /// Their median.
+    #[serde(default)]
+    pub cpu_median: f64,
     /// The largest per-frame difference from the reference quantum, % of the reference
     /// frame's time.
     pub max_frame_error_pct: f64,
@@ -97,6 +104,9 @@ pub struct SpeedSection {
     pub functional_wall_seconds: Vec<f64>,
     /// Their median.
     pub functional_wall_median: f64,
+    /// Host CPU seconds of each functional run.
+    #[serde(default)]
+    pub functional_cpu_seconds: Vec<f64>,
     /// Per run: wall(timed, C40, default quantum) ÷ wall(functional, f64).
     pub overhead_pairs: Vec<f64>,
     /// Frames of the functional runs and of the timed runs paired with them: the
@@ -109,6 +119,10 @@ pub struct SpeedSection {
     /// the default quantum are the pairs).
     #[serde(default)]
     pub overhead_timed_wall_seconds: Vec<f64>,
+    /// Host CPU seconds of the timed runs paired with the functional runs (the sweep's
+    /// default-quantum runs when `overhead_timed_wall_seconds` is empty).
+    #[serde(default)]
+    pub overhead_timed_cpu_seconds: Vec<f64>,
     /// Failed runs (configuration and error), if any.
     pub errors: Vec<String>,
 }
@@ -122,6 +136,9 @@ pub struct FormatPoint {
     pub backend: String,
     /// Median wall seconds of the run.
     pub wall_seconds: f64,
+    /// Median host CPU seconds of the run.
+    #[serde(default)]
+    pub cpu_seconds: f64,
     /// Emulated seconds of frame 1 (timed runs).
     pub emulated_seconds: Option<f64>,
     /// Frame 1 against the reference renderer: PSNR, dB (`null` when identical).
@@ -208,6 +225,14 @@ pub struct CoherenceFrame {
     pub max_diff: u8,
     /// PSNR against the ground truth, dB (`null` when identical).
     pub psnr_db: Option<f64>,
+    /// Pixels that differ from the full re-render of the same frame with the same
+    /// arithmetic (the method's own error, without the arithmetic's; `null` when not
+    /// compared, and 0 for the full re-render itself).
+    #[serde(default)]
+    pub differing_from_full: Option<usize>,
+    /// PSNR against that full re-render, dB (`null` when identical or not compared).
+    #[serde(default)]
+    pub psnr_from_full_db: Option<f64>,
 }
 
 /// One animation run of the coherence section.
@@ -291,6 +316,48 @@ pub struct CoherenceSection {
     /// Failed runs, if any.
     #[serde(default)]
     pub errors: Vec<String>,
+    /// The many-moving-objects crossover (issue 6, thesis §6.2.3), on a larger scene.
+    #[serde(default)]
+    pub crossover: Option<Crossover>,
+}
+
+/// Speed-up of coherence against the number of moving objects on a scene with many
+/// spheres: where coherence stops paying (thesis §6.2.3 could not find it).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Crossover {
+    /// The scene (`thesis-N`, `sweep::scenes::thesis_n`).
+    pub scene: String,
+    /// Spheres in it.
+    pub objects: u32,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Frames per run.
+    pub frames: u32,
+    /// Motion speed.
+    pub speed: f64,
+    /// One per moving count.
+    pub points: Vec<CrossPoint>,
+    /// The first moving count whose speed-up is below 1 (`null`: none measured).
+    pub crossover_moving: Option<u32>,
+}
+
+/// One moving count of a [`Crossover`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CrossPoint {
+    /// Spheres moving.
+    pub moving: u32,
+    /// Mean emulated seconds of frames 2.. with coherence.
+    pub coherence_seconds: f64,
+    /// Mean emulated seconds of frames 2.. re-rendered in full.
+    pub full_seconds: f64,
+    /// `full_seconds ÷ coherence_seconds`.
+    pub speedup: f64,
+    /// Mean coherence of frames 2...
+    pub coherence: f64,
+    /// The most pixels of a frame (2..) that differ from the full re-render.
+    pub max_differing: usize,
 }
 
 impl CoherenceSection {
