@@ -59,6 +59,73 @@ fn psnr(c: &Comparison) -> Option<f64> {
     c.psnr.is_finite().then_some(c.psnr)
 }
 
+/// One frame as a run produced it.
+struct Got {
+    image: Image,
+    seconds: f64,
+    retraced: u64,
+    coherence: f64,
+}
+
+fn frames_of(s: &RunSummary) -> Vec<Got> {
+    s.frames
+        .iter()
+        .zip(&s.report.frames)
+        .map(|(f, p)| Got {
+            image: f.image.clone(),
+            seconds: p.seconds,
+            retraced: p.pixels_received.unwrap_or(0),
+            coherence: p.coherence.unwrap_or(0.0),
+        })
+        .collect()
+}
+
+/// The full re-render frame by frame, for when the full animation cannot finish: frame
+/// `k ≥ 2` is frame 2 of a two-frame full run whose motion script puts every moving
+/// sphere at its frame-`k` centre (`at`, written exactly: a C40 single printed as an
+/// f64 reads back as itself), so it is re-rendered in full after the same MOVEDATA,
+/// NFRAME and rebuild as in the animation; frame 1 is those runs' frame 1.
+fn full_by_frames(
+    cfg: &Config,
+    base: &RunOptions,
+    moves: &crate::pc::motion::FrameMoves,
+) -> Result<Vec<Got>, String> {
+    let dir = std::env::temp_dir().join(format!("ppds-bench-full-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let mut out = Vec::new();
+    for (j, m) in moves.iter().enumerate() {
+        let k = j + 2;
+        let text: String = m
+            .iter()
+            .map(|(id, c)| format!("2 {id} at {} {} {}\n", c.x, c.y, c.z))
+            .collect();
+        let path = dir.join(format!("frame-{k}.txt"));
+        std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+        let o = RunOptions {
+            frames: Some(2),
+            moving: None,
+            motion: Some(path),
+            ..base.clone()
+        };
+        cfg.say(&format!("coherence:   full re-render of frame {k} alone"));
+        let (s, _) = go(&o, &format!("full re-render of frame {k}"))?;
+        let mut f = frames_of(&s);
+        if f.len() != 2 {
+            return Err(format!(
+                "full re-render of frame {k}: {} frames of 2",
+                f.len()
+            ));
+        }
+        let second = f.pop();
+        if out.is_empty() {
+            out.extend(f.pop());
+        }
+        out.extend(second);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(out)
+}
+
 /// The thesis-20 runs at `speed` with `moving` spheres moving (20: all): full re-render
 /// first, then each mode, every frame compared with the ground truth and with the full
 /// re-render.
@@ -67,7 +134,9 @@ fn runs(
     speed: f64,
     moving: u32,
     modes: &[&str],
+    moves: &crate::pc::motion::FrameMoves,
     truth: &mut dyn FnMut(usize) -> Result<Image, String>,
+    notes: &mut Vec<String>,
 ) -> Result<Vec<CoherenceRun>, String> {
     let base = RunOptions {
         moving: (moving < 20).then_some(moving),
@@ -75,8 +144,17 @@ fn runs(
     };
     let what = |m: &str| format!("thesis-20 speed {speed}, {moving} moving, {m}");
     cfg.say(&format!("coherence: {}", what("full")));
-    let (full, full_wall) = go(&base, &what("full"))?;
-    let mut out = Vec::new();
+    let t = Instant::now();
+    let full = match go(&base, &what("full")) {
+        Ok((s, _)) => frames_of(&s),
+        Err(e) => {
+            notes.push(format!(
+                "{e}; the full re-render is measured frame by frame instead (each frame k >= 2 as frame 2 of a 2-frame full run with a motion script placing the spheres at frame k's centres)"
+            ));
+            full_by_frames(cfg, &base, moves)?
+        }
+    };
+    let full_wall = t.elapsed().as_secs_f64();
     let mut all = vec![("full", full_wall, None)];
     for &m in modes {
         let o = RunOptions {
@@ -86,31 +164,28 @@ fn runs(
         };
         cfg.say(&format!("coherence: {}", what(m)));
         let (s, wall) = go(&o, &what(m))?;
-        all.push((m, wall, Some(s)));
+        all.push((m, wall, Some(frames_of(&s))));
     }
-    for (mode, wall, s) in all {
-        let s = s.as_ref().unwrap_or(&full);
-        if s.frames.len() != cfg.frames as usize {
+    let mut out = Vec::new();
+    for (mode, wall, got) in all {
+        let got = got.as_ref().unwrap_or(&full);
+        if got.len() != cfg.frames as usize || full.len() != cfg.frames as usize {
             return Err(format!(
                 "{}: {} frames of {}",
                 what(mode),
-                s.frames.len(),
+                got.len(),
                 cfg.frames
             ));
         }
         let mut frames = Vec::new();
-        for (k, f) in s.frames.iter().enumerate() {
-            let p = &s.report.frames[k];
+        for (k, f) in got.iter().enumerate() {
             let t = truth(k)?;
             let g = f.image.compare(&t).map_err(|e| e.to_string())?;
-            let vs = f
-                .image
-                .compare(&full.frames[k].image)
-                .map_err(|e| e.to_string())?;
+            let vs = f.image.compare(&full[k].image).map_err(|e| e.to_string())?;
             frames.push(CoherenceFrame {
-                seconds: p.seconds,
-                retraced: p.pixels_received.unwrap_or(0),
-                coherence: p.coherence.unwrap_or(0.0),
+                seconds: f.seconds,
+                retraced: f.retraced,
+                coherence: f.coherence,
                 differing: g.differing,
                 max_diff: g.max_diff,
                 psnr_db: psnr(&g),
@@ -235,7 +310,6 @@ pub fn measure(cfg: &Config) -> CoherenceSection {
                 moving,
             }
             .frame_moves::<F40>(&scene, cfg.frames)
-            .map(|m| frame_scenes(&scene, &m))
             .map_err(|e| e.to_string())
         };
         let mut plan: Vec<(u32, Vec<&str>)> = vec![(
@@ -252,13 +326,14 @@ pub fn measure(cfg: &Config) -> CoherenceSection {
             }
         }
         for (moving, modes) in plan {
-            let scenes = match moves((moving < 20).then_some(moving)) {
+            let m = match moves((moving < 20).then_some(moving)) {
                 Ok(v) => v,
                 Err(e) => {
                     s.errors.push(e);
                     continue;
                 }
             };
+            let scenes = frame_scenes(&scene, &m);
             let mut cache: Vec<Option<Image>> = vec![None; scenes.len()];
             let mut truth = |k: usize| -> Result<Image, String> {
                 if cache[k].is_none() {
@@ -271,10 +346,12 @@ pub fn measure(cfg: &Config) -> CoherenceSection {
                 }
                 cache[k].clone().ok_or_else(|| "no reference".to_string())
             };
-            match runs(cfg, speed, moving, &modes, &mut truth) {
+            let mut notes = Vec::new();
+            match runs(cfg, speed, moving, &modes, &m, &mut truth, &mut notes) {
                 Ok(r) => s.runs.extend(r),
                 Err(e) => s.errors.push(e),
             }
+            s.errors.extend(notes);
         }
     }
     match crossover(cfg) {
