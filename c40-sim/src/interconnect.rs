@@ -147,7 +147,8 @@ impl World {
         // A participant that waits may be woken by this very link: process one activity
         // at a time and stop at the cycle that would wake it, so that it can act right
         // after (its wake-up comes before the link's next cycle).
-        let mut waiting_ends = Vec::new();
+        let mut waiters = [End::A; 2];
+        let mut waiting_count = 0;
         for (i, at) in slot.ends.iter().enumerate() {
             let h = match (*at, observer, device) {
                 (Attach::Node { node, .. }, Some((n, t)), _) if node == n => t,
@@ -164,7 +165,8 @@ impl World {
                 Attach::Absent => false,
             };
             if waiting {
-                waiting_ends.push(if i == 0 { End::A } else { End::B });
+                waiters[waiting_count] = if i == 0 { End::A } else { End::B };
+                waiting_count += 1;
             }
         }
         if limit == 0 {
@@ -172,6 +174,7 @@ impl World {
             return;
         }
         let mut through = if limit == NEVER { NEVER } else { limit - 1 };
+        let waiting_ends = &waiters[..waiting_count];
         if waiting_ends.is_empty() {
             self.links[l].link.process_through(through);
         } else {
@@ -184,7 +187,7 @@ impl World {
                     break;
                 }
                 self.links[l].link.process_through(n);
-                for &end in &waiting_ends {
+                for &end in waiting_ends {
                     if let Some(w) = self.wake_time(l, end) {
                         // The waiter acts at w: nothing at w or later may be processed.
                         through = through.min(w.saturating_sub(1));

@@ -186,6 +186,9 @@ pub(crate) struct DmaSlot {
     pub queued: Cycle,
     /// Identifies the current DmaStep (older ones are stale).
     pub token: u64,
+    /// The coprocessor is busy with its current access until this cycle: a link change
+    /// cannot make it act earlier, so no DmaStep is queued before it.
+    pub free_at: Cycle,
 }
 
 /// Something that happens at a time, independently of any node's code.
@@ -405,6 +408,7 @@ impl Default for DmaSlot {
             on_output: 0,
             queued: NEVER,
             token: 0,
+            free_at: 0,
         }
     }
 }
@@ -413,22 +417,35 @@ impl World {
     /// Publishes node `node`'s DMA state: whether it runs, the ports its stalled
     /// channels wait on, and its next action if known (`next`, NEVER if it waits for a
     /// FIFO change), as a DmaStep event.
-    pub fn publish_dma(&mut self, node: NodeId, active: bool, ports: (u8, u8), next: Cycle) {
+    pub fn publish_dma(
+        &mut self,
+        node: NodeId,
+        active: bool,
+        ports: (u8, u8),
+        next: Cycle,
+        free_at: Cycle,
+    ) {
         let slot = &mut self.slots[node].dma;
         slot.active = active;
+        slot.free_at = free_at;
         (slot.on_input, slot.on_output) = if active { ports } else { (0, 0) };
+        // What the coprocessor publishes is exact for what the links know now: it
+        // replaces any step queued before (by a link change during its own accesses,
+        // when its next cycle was not yet known), which would find nothing to do.
+        slot.queued = NEVER;
         if !active {
-            slot.queued = NEVER;
             return;
         }
         self.schedule_dma(node, next);
     }
 
-    /// Queues a DmaStep for `node` at `at` unless one at or before `at` is pending.
+    /// Queues a DmaStep for `node` at `at` (no earlier than the coprocessor is free)
+    /// unless one at or before that is pending.
     pub fn schedule_dma(&mut self, node: NodeId, at: Cycle) {
         if at == NEVER {
             return;
         }
+        let at = at.max(self.slots[node].dma.free_at);
         let queued = self.slots[node].dma.queued;
         if queued != NEVER && queued <= at {
             return;

@@ -134,6 +134,11 @@ impl Dma {
             .any(|c| c.primary.phase != Phase::Stopped || c.aux.phase != Phase::Stopped)
     }
 
+    /// The cycle from which the coprocessor is free for its next access.
+    pub(crate) fn free_at(&self) -> Cycle {
+        self.free_at
+    }
+
     /// The ports the stalled halves wait on, as (input mask, output mask).
     pub(crate) fn stalled_ports(&self) -> (u8, u8) {
         let (mut i, mut o) = (0, 0);

@@ -173,7 +173,7 @@ impl<'y> SimMachine<'y> {
         let mut w = self.world.borrow_mut();
         w.slots[self.id].time = self.now;
         w.slots[self.id].status = Status::Finished;
-        w.publish_dma(self.id, false, (0, 0), crate::time::NEVER);
+        w.publish_dma(self.id, false, (0, 0), crate::time::NEVER, 0);
         w.trace(TraceEvent::Finished {
             node: self.id,
             cycle: self.now,
@@ -451,7 +451,7 @@ impl<'y> SimMachine<'y> {
         };
         self.world
             .borrow_mut()
-            .publish_dma(self.id, active, ports, next);
+            .publish_dma(self.id, active, ports, next, self.core.dma.free_at());
     }
 
     /// A DmaStep: runs the coprocessor up to `until` at its own times while the CPU
