@@ -67,6 +67,17 @@ pub fn overhead(s: &SpeedSection) -> Option<(f64, f64, f64, u32)> {
     })
 }
 
+/// speed-overhead in host CPU seconds (timed ÷ functional, medians), when measured.
+pub fn overhead_cpu(s: &SpeedSection) -> Option<f64> {
+    let timed = if s.overhead_timed_cpu_seconds.is_empty() {
+        point(s, s.default_quantum).map_or(0.0, |p| p.cpu_median)
+    } else {
+        median(&s.overhead_timed_cpu_seconds)
+    };
+    let f = median(&s.functional_cpu_seconds);
+    (timed > 0.0 && f > 0.0).then(|| timed / f)
+}
+
 fn cmd(meta_cmd: &str, fallback: &str) -> String {
     if meta_cmd.is_empty() {
         fallback.to_string()
@@ -111,12 +122,21 @@ pub fn rows(f: &BenchFile) -> Vec<TargetRow> {
                     what: "emulated ÷ wall seconds, thesis-20, C40, default quantum",
                     target: "≥ 10",
                     figure: format!(
-                        "{:.2} (quantum {}: emulated {:.2} s, wall {:.2} s median of {})",
+                        "{:.2} (quantum {}: emulated {:.2} s, wall {:.2} s median of {}{})",
                         p.real_time_factor,
                         p.quantum,
                         p.emulated_seconds,
                         p.wall_median,
-                        p.wall_seconds.len()
+                        p.wall_seconds.len(),
+                        if p.cpu_median > 0.0 {
+                            format!(
+                                "; per host CPU second {:.2}, CPU {:.2} s",
+                                p.emulated_seconds / p.cpu_median,
+                                p.cpu_median
+                            )
+                        } else {
+                            String::new()
+                        }
                     ),
                     met: Some(p.real_time_factor >= 10.0),
                     command: speed_cmd.clone(),
@@ -144,7 +164,9 @@ pub fn rows(f: &BenchFile) -> Vec<TargetRow> {
                                 ""
                             },
                             median(&s.overhead_pairs)
-                        ),
+                        ) + &overhead_cpu(s).map_or(String::new(), |c| {
+                            format!("; CPU time ratio {c:.2}")
+                        }),
                         met: Some(r <= 5.0),
                         command: speed_cmd.clone(),
                     });
@@ -182,12 +204,20 @@ pub fn rows(f: &BenchFile) -> Vec<TargetRow> {
                     let best = within
                         .filter(|p| p.wall_median > 0.0)
                         .map(|p| (p.quantum, r.wall_median / p.wall_median));
+                    let cpu_ratio = (d.cpu_median > 0.0 && r.cpu_median > 0.0)
+                        .then(|| r.cpu_median / d.cpu_median);
                     v.push(TargetRow {
                         id: "fidelity-speed",
                         what: "wall at the reference quantum ÷ wall at the default quantum",
                         target: "≥ 5",
                         figure: format!(
-                            "{ratio:.2}{}{}",
+                            "{ratio:.2} ({:.2} s ÷ {:.2} s wall{}){}{}",
+                            r.wall_median,
+                            d.wall_median,
+                            cpu_ratio.map_or(String::new(), |c| format!(
+                                "; CPU time ratio {c:.2}, {:.2} s ÷ {:.2} s",
+                                r.cpu_median, d.cpu_median
+                            )),
                             if d.quantum == r.quantum {
                                 " (the default is the reference quantum)"
                             } else {

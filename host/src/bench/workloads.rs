@@ -26,8 +26,35 @@ fn options(cfg: &Config, workers: u32, frames: u32) -> RunOptions {
     }
 }
 
+/// Host CPU seconds (user + system, every thread) this process has used so far, from
+/// `/proc/self/stat` (clock ticks of 1/100 s); 0 where there is no such file.
+pub fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // The command name (field 2) is in parentheses and may hold spaces.
+    let Some(rest) = stat.rfind(')').map(|i| &stat[i + 1..]) else {
+        return 0.0;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // After the name: state is field 3, utime field 14, stime field 15.
+    let tick = |i: usize| {
+        f.get(i - 3)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    (tick(14) + tick(15)) / 100.0
+}
+
 fn go(o: &RunOptions, what: &str) -> Result<RunSummary, String> {
-    run::run(o).map_err(|e| format!("{what}: {e}"))
+    go_cpu(o, what).map(|(s, _)| s)
+}
+
+/// A run and the host CPU seconds it took.
+fn go_cpu(o: &RunOptions, what: &str) -> Result<(RunSummary, f64), String> {
+    let c0 = cpu_seconds();
+    let r = run::run(o).map_err(|e| format!("{what}: {e}"))?;
+    Ok((r, cpu_seconds() - c0))
 }
 
 /// Speed and fidelity: per round, the functional run (f64) and then the timed run (C40)
@@ -53,6 +80,8 @@ pub fn speed(cfg: &Config) -> SpeedSection {
     let mut functional = Vec::new();
     let mut pairs = Vec::new();
     let mut paired_timed = Vec::new();
+    let mut paired_cpu = Vec::new();
+    let mut functional_cpu = Vec::new();
     let mut errors = Vec::new();
     let total = cfg.runs * (quanta.len() + 1);
     let mut done = 0;
@@ -65,9 +94,10 @@ pub fn speed(cfg: &Config) -> SpeedSection {
             let mut o = options(cfg, 3, overhead_frames);
             o.backend = Backend::Functional;
             o.scalar = ScalarKind::F64;
-            match go(&o, &format!("functional f64, {overhead_frames} frame(s)")) {
-                Ok(s) => {
+            match go_cpu(&o, &format!("functional f64, {overhead_frames} frame(s)")) {
+                Ok((s, cpu)) => {
                     let w = s.report.host.wall_seconds;
+                    functional_cpu.push(cpu);
                     cfg.say(&format!(
                         "[speed {}/{total}] functional f64, {overhead_frames} frame(s): wall {w:.2} s",
                         done + 1
@@ -91,9 +121,10 @@ pub fn speed(cfg: &Config) -> SpeedSection {
             if let Some(fw) = fwall {
                 let mut o = options(cfg, 3, overhead_frames);
                 o.quantum = Some(default);
-                match go(&o, "timed c40, frame 1 (overhead pair)") {
-                    Ok(s) => {
+                match go_cpu(&o, "timed c40, frame 1 (overhead pair)") {
+                    Ok((s, cpu)) => {
                         let w = s.report.host.wall_seconds;
+                        paired_cpu.push(cpu);
                         cfg.say(&format!(
                             "[speed] timed c40 quantum {default}, {overhead_frames} frame(s) (overhead pair): wall {w:.2} s, ratio {:.2}",
                             w / fw.max(1e-9)
@@ -115,13 +146,14 @@ pub fn speed(cfg: &Config) -> SpeedSection {
             let Some(p) = points.iter_mut().find(|p| p.quantum == q) else {
                 continue;
             };
-            match go(&o, &format!("timed c40 quantum {q}")) {
-                Ok(s) => {
+            match go_cpu(&o, &format!("timed c40 quantum {q}")) {
+                Ok((s, cpu)) => {
                     let h = &s.report.host;
                     cfg.say(&format!(
-                        "[speed {done}/{total}] timed c40 quantum {q}: emulated {:.3} s, wall {:.2} s, RTF {:.2}",
+                        "[speed {done}/{total}] timed c40 quantum {q}: emulated {:.3} s, wall {:.2} s, CPU {cpu:.2} s, RTF {:.2}",
                         h.emulated_seconds, h.wall_seconds, h.real_time_factor
                     ));
+                    p.cpu_seconds.push(cpu);
                     let cycles: Vec<u64> = s.report.frames.iter().map(|f| f.cycles).collect();
                     if round == 0 {
                         p.frame_cycles = cycles;
@@ -152,6 +184,7 @@ pub fn speed(cfg: &Config) -> SpeedSection {
         .unwrap_or_default();
     for p in &mut points {
         p.wall_median = median(&p.wall_seconds);
+        p.cpu_median = median(&p.cpu_seconds);
         p.real_time_factor = if p.wall_median > 0.0 {
             p.emulated_seconds / p.wall_median
         } else {
@@ -189,6 +222,8 @@ pub fn speed(cfg: &Config) -> SpeedSection {
         overhead_pairs: pairs,
         overhead_frames,
         overhead_timed_wall_seconds: paired_timed,
+        overhead_timed_cpu_seconds: paired_cpu,
+        functional_cpu_seconds: functional_cpu,
         errors,
     }
 }
@@ -239,15 +274,17 @@ pub fn accuracy(cfg: &Config) -> AccuracySection {
     for backend in [Backend::Timed, Backend::Functional] {
         for scalar in [ScalarKind::C40, ScalarKind::F32, ScalarKind::F64] {
             let mut walls = Vec::new();
+            let mut cpus = Vec::new();
             let mut point = None;
             for _ in 0..cfg.runs {
                 let mut o = options(cfg, 3, 1);
                 o.scalar = scalar;
                 o.backend = backend;
                 o.keep_frames = true;
-                match go(&o, &format!("frame 1, {scalar} {backend}")) {
-                    Ok(s) => {
+                match go_cpu(&o, &format!("frame 1, {scalar} {backend}")) {
+                    Ok((s, cpu)) => {
                         walls.push(s.report.host.wall_seconds);
+                        cpus.push(cpu);
                         if point.is_none() {
                             let (psnr, differing, max_diff) = s
                                 .frames
@@ -258,6 +295,7 @@ pub fn accuracy(cfg: &Config) -> AccuracySection {
                                 scalar: scalar.name().into(),
                                 backend: backend.name().into(),
                                 wall_seconds: 0.0,
+                                cpu_seconds: 0.0,
                                 emulated_seconds: (backend == Backend::Timed)
                                     .then(|| s.report.frames.first().map_or(0.0, |f| f.seconds)),
                                 psnr_db: psnr,
@@ -274,9 +312,11 @@ pub fn accuracy(cfg: &Config) -> AccuracySection {
             }
             if let Some(mut p) = point {
                 p.wall_seconds = median(&walls);
+                p.cpu_seconds = median(&cpus);
                 cfg.say(&format!(
-                    "[accuracy] frame 1 {scalar} {backend}: wall {:.2} s, PSNR {}, {} pixels differ",
+                    "[accuracy] frame 1 {scalar} {backend}: wall {:.2} s, CPU {:.2} s, PSNR {}, {} pixels differ",
                     p.wall_seconds,
+                    p.cpu_seconds,
                     p.psnr_db.map_or("inf".into(), |v| format!("{v:.1} dB")),
                     p.differing
                 ));

@@ -92,11 +92,21 @@ pub struct Named {
 pub fn charts(f: &BenchFile, input: &Path) -> Vec<Named> {
     let mut v = Vec::new();
     if let Some(s) = &f.speed {
+        // Host CPU seconds where measured (the other jobs of a shared machine move wall
+        // time far more), else wall seconds.
+        let cpu = s.quanta.iter().all(|p| p.cpu_median > 0.0);
+        let host = |p: &crate::bench::model::QuantumPoint| {
+            if cpu {
+                p.cpu_median
+            } else {
+                p.wall_median
+            }
+        };
         let pts: Vec<(f64, f64)> = s
             .quanta
             .iter()
-            .filter(|p| p.wall_median > 0.0)
-            .map(|p| (p.wall_median, p.max_frame_error_pct.max(1e-4)))
+            .filter(|p| host(p) > 0.0)
+            .map(|p| (host(p), p.max_frame_error_pct.max(1e-4)))
             .collect();
         let mut series = Series::new(
             "timed emulator, C40 (label: quantum, cycles)",
@@ -107,7 +117,7 @@ pub fn charts(f: &BenchFile, input: &Path) -> Vec<Named> {
         series.labels = s
             .quanta
             .iter()
-            .filter(|p| p.wall_median > 0.0)
+            .filter(|p| host(p) > 0.0)
             .map(|p| {
                 let mut l = format!("q={}", p.quantum);
                 if p.quantum == s.default_quantum {
@@ -121,10 +131,15 @@ pub fn charts(f: &BenchFile, input: &Path) -> Vec<Named> {
             .collect();
         let mut all = vec![series];
         let same_frames = s.overhead_frames == 0 || s.overhead_frames == s.workload.frames;
-        if s.functional_wall_median > 0.0 && same_frames {
+        let fhost = if cpu {
+            crate::bench::model::median(&s.functional_cpu_seconds)
+        } else {
+            s.functional_wall_median
+        };
+        if fhost > 0.0 && same_frames {
             all.push(Series::new(
                 "functional backend, f64 (untimed: no error to plot, shown at 1e-4)",
-                vec![(s.functional_wall_median, 1e-4)],
+                vec![(fhost, 1e-4)],
                 Style::Points,
                 1,
             ));
@@ -136,7 +151,11 @@ pub fn charts(f: &BenchFile, input: &Path) -> Vec<Named> {
                     "Emulator fidelity: thesis-20 {}x{}, {} frames, 3 workers",
                     s.workload.width, s.workload.height, s.workload.frames
                 ),
-                x: Axis::linear("host wall time of the run, s (median)"),
+                x: Axis::log(if cpu {
+                    "host CPU time of the run, s (median; user + system)"
+                } else {
+                    "host wall time of the run, s (median)"
+                }),
                 y: Axis::log("largest per-frame timing error vs quantum 5, % (0 shown as 1e-4)"),
                 series: all,
                 hlines: vec![(1.0, "fidelity-error target: 1 %".into())],
@@ -146,6 +165,7 @@ pub fn charts(f: &BenchFile, input: &Path) -> Vec<Named> {
     }
     if let Some(a) = &f.accuracy {
         let cap = 100.0;
+        let fcpu = a.formats.iter().all(|p| p.cpu_seconds > 0.0);
         let mut series = Vec::new();
         for (i, backend) in ["timed", "functional"].iter().enumerate() {
             let pts: Vec<&crate::bench::model::FormatPoint> =
@@ -153,7 +173,12 @@ pub fn charts(f: &BenchFile, input: &Path) -> Vec<Named> {
             let mut s = Series::new(
                 format!("{backend} backend (label: arithmetic)"),
                 pts.iter()
-                    .map(|p| (p.wall_seconds, p.psnr_db.unwrap_or(cap).min(cap)))
+                    .map(|p| {
+                        (
+                            if fcpu { p.cpu_seconds } else { p.wall_seconds },
+                            p.psnr_db.unwrap_or(cap).min(cap),
+                        )
+                    })
                     .collect(),
                 Style::Points,
                 i,
@@ -181,7 +206,11 @@ pub fn charts(f: &BenchFile, input: &Path) -> Vec<Named> {
                     "Number formats: thesis-20 frame 1, {}x{}, against the f64 reference renderer",
                     a.workload.width, a.workload.height
                 ),
-                x: Axis::linear("host wall time of a one-frame run, s (median)"),
+                x: Axis::linear(if fcpu {
+                    "host CPU time of a one-frame run, s (median; user + system)"
+                } else {
+                    "host wall time of a one-frame run, s (median)"
+                }),
                 y: Axis::linear("PSNR, dB (identical images at 100)").range(0.0, 105.0),
                 series,
                 hlines: vec![(40.0, "image-accuracy target: 40 dB".into())],

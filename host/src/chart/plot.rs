@@ -189,6 +189,49 @@ fn tick(v: f64, log: bool) -> String {
     }
 }
 
+/// The corner of the plot where the legend covers the fewest points and point labels
+/// (upper right when there is a tie), judged in the plotted (log10 where logarithmic)
+/// coordinates: the legend takes about the outer 55 % of the width and, per entry, 6 %
+/// of the height.
+pub fn legend_corner(c: &Chart, xr: (f64, f64), yr: (f64, f64)) -> SeriesLabelPosition {
+    let entries = c.series.iter().filter(|s| !s.points.is_empty()).count() as f64;
+    let h = (0.06 * entries + 0.04).min(0.6);
+    let pts: Vec<(f64, f64)> = c
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter_map(|&(x, y)| {
+            let x = tr(x, c.x.log)?;
+            let y = tr(y, c.y.log)?;
+            Some((
+                (x - xr.0) / (xr.1 - xr.0).max(1e-300),
+                (y - yr.0) / (yr.1 - yr.0).max(1e-300),
+            ))
+        })
+        .collect();
+    let count = |right: bool, upper: bool| {
+        pts.iter()
+            .filter(|&&(x, y)| {
+                (if right { x > 0.4 } else { x < 0.6 })
+                    && (if upper {
+                        y > 1.0 - h - 0.03
+                    } else {
+                        y < h + 0.03
+                    })
+            })
+            .count()
+    };
+    [
+        (SeriesLabelPosition::UpperRight, count(true, true)),
+        (SeriesLabelPosition::UpperLeft, count(false, true)),
+        (SeriesLabelPosition::LowerRight, count(true, false)),
+        (SeriesLabelPosition::LowerLeft, count(false, false)),
+    ]
+    .into_iter()
+    .min_by_key(|&(_, n)| n)
+    .map_or(SeriesLabelPosition::UpperRight, |(p, _)| p)
+}
+
 /// Draws `c` into an SVG file.
 ///
 /// # Errors
@@ -322,7 +365,7 @@ pub fn draw(c: &Chart, path: &Path) -> Result<(), String> {
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend_corner(c, (x0, x1), (y0, y1)))
             .draw()
             .map_err(|e| err(&e))?;
     }

@@ -172,27 +172,36 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
             );
             let _ = writeln!(
                 o,
-                "| quantum (cycles) | emulated s | wall s (median) | real-time factor | largest per-frame error | mean per-frame error | wall ÷ reference wall |"
+                "| quantum (cycles) | emulated s | wall s (median) | host CPU s (median) | real-time factor (wall) | largest per-frame error | mean per-frame error | reference wall ÷ wall | reference CPU ÷ CPU |"
             );
-            let _ = writeln!(o, "|---|---|---|---|---|---|---|");
+            let _ = writeln!(o, "|---|---|---|---|---|---|---|---|---|");
+            let refc = point(s, s.reference_quantum).map_or(0.0, |p| p.cpu_median);
             let refw = point(s, s.reference_quantum).map_or(0.0, |p| p.wall_median);
             for p in &s.quanta {
                 let _ = writeln!(
                     o,
-                    "| {}{} | {:.4} | {:.2} | {:.2} | {:.4} % | {:.4} % | {:.2} |",
+                    "| {}{} | {:.4} | {:.2} | {:.2} | {:.2} | {:.4} % | {:.4} % | {:.2} | {:.2} |",
                     p.quantum,
                     if p.quantum == s.default_quantum {
                         " (default)"
+                    } else if p.quantum == s.reference_quantum {
+                        " (reference)"
                     } else {
                         ""
                     },
                     p.emulated_seconds,
                     p.wall_median,
+                    p.cpu_median,
                     p.real_time_factor,
                     p.max_frame_error_pct,
                     p.mean_frame_error_pct,
-                    if refw > 0.0 {
-                        p.wall_median / refw
+                    if p.wall_median > 0.0 {
+                        refw / p.wall_median
+                    } else {
+                        0.0
+                    },
+                    if p.cpu_median > 0.0 {
+                        refc / p.cpu_median
                     } else {
                         0.0
                     }
@@ -211,10 +220,11 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                 _ => {
                     let _ = writeln!(
                         o,
-                        "| functional, f64 | — (untimed) | {:.2} | — | — | — | {:.2} |",
+                        "| functional, f64 | — (untimed) | {:.2} | {:.2} | — | — | — | {:.2} | — |",
                         s.functional_wall_median,
-                        if refw > 0.0 {
-                            s.functional_wall_median / refw
+                        crate::bench::model::median(&s.functional_cpu_seconds),
+                        if s.functional_wall_median > 0.0 {
+                            refw / s.functional_wall_median
                         } else {
                             0.0
                         }
