@@ -359,3 +359,33 @@ fn a_fit_writes_json_and_charts() {
     assert_eq!(f.to_json(), g.to_json());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn equation_5_uses_the_same_frame_on_one_processor() {
+    // T differs frame by frame (frame 1 a full render, later frames less): S is still
+    // recovered exactly, frame 1 included, because each frame is divided by its own T.
+    let ts = [8.0, 2.0, 1.0, 3.0];
+    let (s, z, c) = (0.02, 20.0, 0.88);
+    let runs: Vec<RunResult> = [1usize, 2, 3, 6]
+        .iter()
+        .map(|&p| {
+            let pf = p as f64;
+            let frames: Vec<F> = ts
+                .iter()
+                .map(|t| F {
+                    seconds: t / pf + s * z * (pf - 1.0) * (1.0 - c),
+                    workers: shares(p, 1200, 40, 100),
+                    to_pc: 4400,
+                    messages: vec![],
+                })
+                .collect();
+            result(&format!("tf-w{p}"), p, 20, 0, &frames)
+        })
+        .collect();
+    let split = Split::parse("workers=1-3").unwrap();
+    let f = model::fit(&runs, &split, "", FitOptions { from_frame: 1 });
+    assert!((f.eq5.s - s).abs() < 1e-12, "S = {}", f.eq5.s);
+    assert!(f.test_errors.0.max_abs_pct < 1e-9);
+    // The group's T is the mean.
+    assert_eq!(f.eq5.t.values().copied().collect::<Vec<_>>(), vec![3.5]);
+}

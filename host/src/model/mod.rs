@@ -253,6 +253,11 @@ pub struct Eq5 {
     pub t: BTreeMap<String, f64>,
     /// The groups whose T came from a held-out single-worker run.
     pub t_held_out: Vec<String>,
+    /// T of each frame of a group, where its single-worker run has that frame: the same
+    /// frame (the same seeded motion, so the same pixels to trace) on one processor. A
+    /// prediction uses it, and the group's mean T for frames the single-worker run lacks.
+    #[serde(skip)]
+    pub t_frame: BTreeMap<(String, u32), f64>,
     /// The S values, with the run and frame each came from.
     pub values: Vec<(String, u32, f64)>,
 }
@@ -267,12 +272,30 @@ impl Eq5 {
             .filter(|(_, (_, train))| !train)
             .map(|(g, _)| g.clone())
             .collect();
+        // Per frame: from the same runs the group's T came from.
+        let mut tf: BTreeMap<(String, u32), (f64, f64)> = BTreeMap::new();
+        for p in points.iter().filter(|p| {
+            p.workers == 1
+                && p.frame >= from_frame
+                && tt.get(&p.group).is_some_and(|x| x.1 == p.train)
+        }) {
+            let e = tf.entry((p.group.clone(), p.frame)).or_default();
+            e.0 += p.seconds;
+            e.1 += 1.0;
+        }
+        let t_frame: BTreeMap<(String, u32), f64> =
+            tf.into_iter().map(|(k, (a, n))| (k, a / n)).collect();
         let mut values = Vec::new();
         for p in points
             .iter()
             .filter(|p| p.train && p.workers > 1 && p.frame >= from_frame)
         {
-            let Some(&tg) = t.get(&p.group) else { continue };
+            let Some(&tg) = t_frame
+                .get(&(p.group.clone(), p.frame))
+                .or_else(|| t.get(&p.group))
+            else {
+                continue;
+            };
             let pp = p.workers as f64;
             let d = p.objects as f64 * (pp - 1.0) * (1.0 - p.coherence);
             if d > 0.0 {
@@ -296,6 +319,7 @@ impl Eq5 {
             n,
             t,
             t_held_out,
+            t_frame,
             values,
         }
     }
@@ -306,14 +330,14 @@ impl Eq5 {
         Some(t / p + self.s * z * (p - 1.0) * (1.0 - coherence))
     }
 
-    /// The prediction for a measured frame.
+    /// The prediction for a measured frame: with the same frame's single-worker time
+    /// where there is one.
     pub fn predict(&self, pt: &Point) -> Option<f64> {
-        self.predict_for(
-            &pt.group,
-            pt.workers as f64,
-            pt.objects as f64,
-            pt.coherence,
-        )
+        let p = pt.workers as f64;
+        match self.t_frame.get(&(pt.group.clone(), pt.frame)) {
+            Some(&t) => Some(t / p + self.s * pt.objects as f64 * (p - 1.0) * (1.0 - pt.coherence)),
+            None => self.predict_for(&pt.group, p, pt.objects as f64, pt.coherence),
+        }
     }
 }
 
