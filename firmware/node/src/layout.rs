@@ -6,8 +6,9 @@
 //! 0x30_2000  interrupt vector table (512-word aligned)  64
 //! 0x30_2040  variables shared by interrupts and main    G_WORDS
 //!            configuration (node ids, route table)      CFG_WORDS
-//!            mailbox (DMA send queues)                  MAILBOX_WORDS
-//!            forwarding scratch, PACK ring, cache table, request headers
+//!            link layer (send queues, receive state,    MAILBOX_WORDS
+//!            landing buffers)
+//!            IMAGE stream descriptors, PACK ring, cache table, request headers
 //!            small message buffers, two IMAGE buffers
 //! MEMORY_BASE  scene record, lights, surfaces, stand-ins for remote spaces,
 //!              then the permanent objects and their hierarchy,
@@ -15,7 +16,7 @@
 //! ```
 
 use c40::memmap::{Addr, LOCAL_SRAM_BASE, LOCAL_SRAM_WORDS};
-use ppds_protocol::mailbox::MAILBOX_WORDS;
+use ppds_protocol::mailbox::{MAILBOX_WORDS, STREAM_WORDS};
 use ppds_protocol::pool::Pool;
 use ppds_protocol::MAX_NODES;
 
@@ -87,8 +88,9 @@ pub(crate) const FLAG_STOP: u32 = 4;
 pub(crate) const CFG: Addr = G + G_WORDS;
 const CFG_WORDS: u32 = 4 + MAX_NODES as u32;
 pub(crate) const MAILBOX: Addr = CFG + CFG_WORDS;
-pub(crate) const SCRATCH: Addr = MAILBOX + MAILBOX_WORDS;
-pub(crate) const PACK_RING: Addr = SCRATCH + 24;
+/// The stream descriptors of the two IMAGE buffers.
+pub(crate) const IMAGE_DESC: Addr = MAILBOX + MAILBOX_WORDS;
+pub(crate) const PACK_RING: Addr = IMAGE_DESC + 2 * STREAM_WORDS;
 pub(crate) const PACK_SLOTS: u32 = 8;
 /// Per node: state, cached base, cached root, stand-in base, stand-in root.
 pub(crate) const CACHE_TABLE: Addr = PACK_RING + PACK_SLOTS * 5;
@@ -96,9 +98,9 @@ pub(crate) const CACHE_ENTRY: u32 = 5;
 pub(crate) const CACHE_EMPTY: u32 = 0;
 pub(crate) const CACHE_REQUESTED: u32 = 1;
 pub(crate) const CACHE_LOADED: u32 = 2;
-/// Per requester: done word, header, owner, root, length.
+/// Per requester: done word, then the memory transfer's stream descriptor.
 pub(crate) const OBJR_HEADERS: Addr = CACHE_TABLE + MAX_NODES as u32 * CACHE_ENTRY;
-pub(crate) const OBJR_HEADER_WORDS: u32 = 8;
+pub(crate) const OBJR_HEADER_WORDS: u32 = 1 + STREAM_WORDS;
 /// Small message buffers.
 pub(crate) const SMALL: Pool = Pool {
     base: OBJR_HEADERS + MAX_NODES as u32 * OBJR_HEADER_WORDS,

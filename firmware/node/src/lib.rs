@@ -34,9 +34,10 @@ use c40::regs::{Iie, Interrupt};
 use c40::{Machine, Scalar};
 use core::marker::PhantomData;
 use layout::*;
-use ppds_protocol::mailbox::{self, wait_until, Mailbox};
+use ppds_protocol::mailbox::{
+    self as mailbox, wait_until, Cursor, Mailbox, Place, Receiver, Stream,
+};
 use ppds_protocol::net::note;
-use ppds_protocol::port::in_word;
 use ppds_protocol::{Header, MsgType, NetConfig, HEADER_WORDS, MAX_NODES, PC};
 use ppds_raytrace::{
     build, pixel_word, store_remote, Arena, Camera, Error, Hierarchy, Options, PixelFormat, Scene,
@@ -77,7 +78,7 @@ impl<S: Scalar> Worker<S> {
         for a in G..G + G_WORDS {
             m.write(a, 0);
         }
-        let mb = Mailbox::new(m, MAILBOX);
+        let mb = Mailbox::new(m, MAILBOX, net.pc_port);
         SMALL.init(m);
         IMAGE.init(m);
         for n in 0..MAX_NODES as u32 {
@@ -89,6 +90,8 @@ impl<S: Scalar> Worker<S> {
         let iie = m.iie();
         m.set_iie(Iie(iie.bits() | Iie::ALL_ICRDY));
         m.enable_interrupts();
+        // Tell the neighbours who is on each port (long streams to a neighbour go whole).
+        mb.hello(m, &net);
 
         // 1. The scene: everything arrives by interrupt; the last object comes with LOBJ.
         wait_until(m, |m| m.read(G_FLAGS) & FLAG_LOBJ != 0);
@@ -201,21 +204,37 @@ impl<S: Scalar> Worker<S> {
             );
             let [x0, y0, x1, y1] = block;
             let pixels = (x1 - x0 + 1) * (y1 - y0 + 1);
-            let h = Header::new(PC, MsgType::Image, net.me, 4 + pixels);
-            let msg = buf + 1;
-            for (i, word) in h.words().into_iter().chain(block).enumerate() {
-                m.write(msg + i as u32, word);
-            }
             let Some(port) = net.port_to(PC) else {
                 m.fault("no route to the root", net.root)
             };
+            // One IMAGE to a neighbouring root (the thesis's message); through other
+            // nodes, IMAGEs of sub-rectangles that fit their landing buffers.
+            let chunk = if mb.is_neighbour(m, &net, net.root) {
+                pixels
+            } else {
+                mailbox::LANDING_PAYLOAD - 4
+            };
+            let desc = IMAGE_DESC + (which ^ 1) * mailbox::STREAM_WORDS;
+            let pix = buf + 1 + HEADER_WORDS as u32 + 4;
             wait_until(m, |m| {
-                mb.send(m, port, msg, HEADER_WORDS as u32 + 4 + pixels, buf)
+                mb.send_stream(
+                    m,
+                    port,
+                    desc,
+                    (PC, MsgType::Image, net.me),
+                    Stream::Rect(block),
+                    pix,
+                    pixels,
+                    chunk,
+                    buf,
+                )
             });
             m.annotate(note::BLOCK_TRACED, pixels);
             SMALL.send(m, &net, &mb, net.root, MsgType::Rq, 0, |_, _| 0);
         }
-        // Let the last messages leave.
+        // Say BYE to the root, and return once it (and every ACK owed) has left: the
+        // root stops the farthest nodes first, so nothing needs this node any more.
+        SMALL.send(m, &net, &mb, net.root, MsgType::Bye, 0, |_, _| 0);
         wait_until(m, |m| (0..6).all(|p| mb.pending(m, p) == 0));
         m.disable_interrupts();
     }
@@ -474,17 +493,25 @@ fn serve<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, requester: u32) {
         return;
     }
     m.write(hdr, 0);
-    let h = Header::new(requester, MsgType::RemoteObject, net.me, 3 + len);
-    for (i, word) in h
-        .words()
-        .into_iter()
-        .chain([net.me, m.read(G_OWN_ROOT), len])
-        .enumerate()
-    {
-        m.write(hdr + 1 + i as u32, word);
-    }
-    if !mb.send(m, port, hdr + 1, HEADER_WORDS as u32 + 3, hdr) || !mb.send(m, port, image, len, 0)
-    {
+    // Whole to a neighbour; in packets that fit the landing buffers of the nodes
+    // between otherwise (each with its offset: owner, root, n, offset, words).
+    let chunk = if mb.is_neighbour(m, net, requester) {
+        len
+    } else {
+        mailbox::LANDING_PAYLOAD - 4
+    };
+    let prefix = [net.me, m.read(G_OWN_ROOT), len, 0];
+    if !mb.send_stream(
+        m,
+        port,
+        hdr + 1,
+        (requester, MsgType::RemoteObject, net.me),
+        Stream::Offset { prefix, k: 3 },
+        image,
+        len,
+        chunk,
+        hdr,
+    ) {
         m.fault("memory-transfer queue full", requester);
     }
 }
@@ -505,43 +532,79 @@ fn install<S: Scalar, M: Machine>(m: &mut M) {
     }
 }
 
-fn read_scalar<S: Scalar, M: Machine>(m: &mut M, port: u8) -> S {
+fn read_scalar<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor) -> S {
     let mut w = [0u32; 2];
     for x in w.iter_mut().take(S::WORDS) {
-        *x = in_word(m, port);
+        *x = port.word(m);
     }
     S::from_words(w)
 }
 
-fn read_vec<S: Scalar, M: Machine>(m: &mut M, port: u8) -> Vec3<S> {
+fn read_vec<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor) -> Vec3<S> {
     let x = read_scalar(m, port);
     let y = read_scalar(m, port);
     let z = read_scalar(m, port);
     Vec3 { x, y, z }
 }
 
-/// The ICRDY routine of port `PORT`: the thesis's node `cpuint(port)`.
+/// The ICRDY routine of port `PORT`: the thesis's node `cpuint(port)`. The link layer
+/// reads what the FIFO holds and forwards what is not for this node; [`NodeRx`] says
+/// where this node's messages go and handles each once it is all in memory.
 fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
     let net = load_net(m);
     let mb = Mailbox::at(MAILBOX);
-    let Some(h) = mailbox::receive_stored(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32, &SMALL)
-    else {
-        return;
-    };
+    mailbox::drain(m, &net, &mb, PORT, &NodeRx::<S>(PhantomData));
+}
+
+/// The worker's side of receiving.
+struct NodeRx<S>(PhantomData<S>);
+
+impl<S: Scalar, M: Machine> Receiver<M> for NodeRx<S> {
+    fn place(&self, m: &mut M, _port: u8, h: &Header, prefix: &[u32]) -> Place {
+        match h.msg_type() {
+            // Owner, root, n, offset first: then the words go straight into the cache.
+            Some(MsgType::RemoteObject) if prefix.is_empty() => Place::Prefix(4),
+            Some(MsgType::RemoteObject) => place_memory(m, h, prefix),
+            _ => Place::Landing,
+        }
+    }
+
+    fn deliver(&self, m: &mut M, _port: u8, h: &Header, prefix: &[u32], payload: Addr) {
+        if h.msg_type() == Some(MsgType::RemoteObject) {
+            memory_in(m, h, prefix);
+            return;
+        }
+        let net = load_net(m);
+        let mb = Mailbox::at(MAILBOX);
+        handle::<S, M>(m, &net, &mb, h, payload);
+    }
+}
+
+/// A message for this worker, its payload at `payload`.
+fn handle<S: Scalar, M: Machine>(
+    m: &mut M,
+    net: &NetConfig,
+    mb: &Mailbox,
+    h: &Header,
+    payload: Addr,
+) {
+    let net = *net;
+    let mb = *mb;
+    let mut c = Cursor::new(payload);
     let w = S::WORDS as u32;
     match h.msg_type() {
         Some(MsgType::View) => {
-            let from = read_vec::<S, M>(m, PORT);
-            let at = read_vec::<S, M>(m, PORT);
-            let up = read_vec::<S, M>(m, PORT);
-            let angle = read_scalar::<S, M>(m, PORT);
-            let width = in_word(m, PORT);
-            let height = in_word(m, PORT);
-            let bg = read_vec::<S, M>(m, PORT);
-            let nl = in_word(m, PORT);
-            let ns = in_word(m, PORT);
-            let _index = in_word(m, PORT);
-            let _workers = in_word(m, PORT);
+            let from = read_vec::<S, M>(m, &mut c);
+            let at = read_vec::<S, M>(m, &mut c);
+            let up = read_vec::<S, M>(m, &mut c);
+            let angle = read_scalar::<S, M>(m, &mut c);
+            let width = c.word(m);
+            let height = c.word(m);
+            let bg = read_vec::<S, M>(m, &mut c);
+            let nl = c.word(m);
+            let ns = c.word(m);
+            let _index = c.word(m);
+            let _workers = c.word(m);
             let mut arena = Arena::new(MEMORY_BASE, MEMORY_END - MEMORY_BASE);
             let scene = match Scene::create::<S, M>(m, &mut arena, nl, ns, MAX_LEVEL) {
                 Ok(s) => s,
@@ -595,8 +658,8 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             m.write(G_EARLY_BV, 0);
         }
         Some(MsgType::NodeLight) => {
-            let i = in_word(m, PORT);
-            let p = read_vec::<S, M>(m, PORT);
+            let i = c.word(m);
+            let p = read_vec::<S, M>(m, &mut c);
             if let Some(scene) = open_scene::<S, M>(m) {
                 if let Err(e) = scene.set_light(m, i, p) {
                     fail(m, e);
@@ -604,13 +667,13 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             }
         }
         Some(MsgType::NodeSurface) => {
-            let i = in_word(m, PORT);
-            let color = read_vec::<S, M>(m, PORT);
-            let kd = read_scalar(m, PORT);
-            let ks = read_scalar(m, PORT);
-            let shine = read_scalar(m, PORT);
-            let kt = read_scalar(m, PORT);
-            let ior = read_scalar(m, PORT);
+            let i = c.word(m);
+            let color = read_vec::<S, M>(m, &mut c);
+            let kd = read_scalar(m, &mut c);
+            let ks = read_scalar(m, &mut c);
+            let shine = read_scalar(m, &mut c);
+            let kt = read_scalar(m, &mut c);
+            let ior = read_scalar(m, &mut c);
             if let Some(scene) = open_scene::<S, M>(m) {
                 if let Err(e) = scene.set_surface(
                     m,
@@ -628,11 +691,11 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
                 }
             }
         }
-        Some(MsgType::Object) => receive_object::<S, M>(m, PORT, h.length),
+        Some(MsgType::Object) => receive_object::<S, M>(m, &mut c, h.length),
         Some(MsgType::LastObject) => {
-            let flags = in_word(m, PORT);
-            let frames = in_word(m, PORT);
-            let eps = read_scalar::<S, M>(m, PORT);
+            let flags = c.word(m);
+            let frames = c.word(m);
+            let eps = read_scalar::<S, M>(m, &mut c);
             m.write(G_RUN_FLAGS, flags);
             m.write(G_FRAMES, frames);
             if let Some(scene) = open_scene::<S, M>(m) {
@@ -642,25 +705,25 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             let mut have = 2 + w;
             if h.length >= have + 7 * w {
                 for k in 0..6 {
-                    let v = read_scalar::<S, M>(m, PORT);
+                    let v = read_scalar::<S, M>(m, &mut c);
                     m.store(G_BOUNDS + k * w, v);
                 }
-                let t = read_scalar::<S, M>(m, PORT);
+                let t = read_scalar::<S, M>(m, &mut c);
                 m.store(G_THRESHOLD, t);
                 have += 7 * w;
             }
             for _ in have..h.length {
-                let _ = in_word(m, PORT);
+                let _ = c.word(m);
             }
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_LOBJ);
         }
         Some(MsgType::Bv) => {
-            let node = in_word(m, PORT);
+            let node = c.word(m);
             let mut e = [[S::zero(); 2]; 3];
             for hi in 0..2 {
                 for axis in e.iter_mut() {
-                    axis[hi] = read_scalar::<S, M>(m, PORT);
+                    axis[hi] = read_scalar::<S, M>(m, &mut c);
                 }
             }
             if node >= net.nodes || node == net.me {
@@ -687,7 +750,7 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             let t = m.read(G_PACK_TAIL);
             let slot = PACK_RING + (t % PACK_SLOTS) * 5;
             for k in 0..5 {
-                let v = in_word(m, PORT);
+                let v = c.word(m);
                 m.write(slot + k, v);
             }
             if t.wrapping_sub(m.read(G_PACK_HEAD)) >= PACK_SLOTS {
@@ -701,7 +764,7 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             m.write(G_FLAGS, f | FLAG_STOP);
         }
         Some(MsgType::ReqMem) => {
-            let requester = in_word(m, PORT);
+            let requester = c.word(m);
             if m.read(G_BUILT) == 1 {
                 serve(m, &net, &mb, requester);
             } else {
@@ -710,7 +773,6 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
                 m.write(k, word | (1 << (requester % 32)));
             }
         }
-        Some(MsgType::RemoteObject) => receive_memory(m, PORT, h.length),
         Some(MsgType::MoveData) => {
             // (id, centre) per moved object this worker holds, for the next NFRAME.
             let per = 1 + 3 * w;
@@ -726,16 +788,16 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
                 }
                 let e = base + n * MOVED_ENTRY;
                 for k in 0..per {
-                    let v = in_word(m, PORT);
+                    let v = c.word(m);
                     m.write(e + k, v);
                 }
                 m.write(G_MOVED_N, n + 1);
             }
         }
         Some(MsgType::NFrame) => {
-            let frame = in_word(m, PORT);
+            let frame = c.word(m);
             for _ in 1..h.length {
-                let _ = in_word(m, PORT);
+                let _ = c.word(m);
             }
             m.write(G_NFRAME, frame);
         }
@@ -749,28 +811,28 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             let slot = Anim::at(anim).xfer + n * XFER_SLOT;
             m.write(slot, h.length);
             for k in 0..h.length {
-                let v = in_word(m, PORT);
+                let v = c.word(m);
                 m.write(slot + 1 + k, v);
             }
             m.write(G_XFER_N, n + 1);
         }
         Some(MsgType::Flash) => {
             for _ in 0..h.length {
-                let _ = in_word(m, PORT);
+                let _ = c.word(m);
             }
             let n = m.read(G_FLASH);
             m.write(G_FLASH, n + 1);
         }
         Some(MsgType::NetMap) => {
             // last flag, then ids of objects on moved objects' nets.
-            let last = if h.length > 0 { in_word(m, PORT) } else { 1 };
+            let last = if h.length > 0 { c.word(m) } else { 1 };
             let anim = m.read(G_ANIM);
             if anim == 0 {
                 m.fault("NETMAP without animation tables", h.length);
             }
             let base = Anim::at(anim).netmap_in;
             for _ in 1..h.length.max(1) {
-                let id = in_word(m, PORT);
+                let id = c.word(m);
                 let n = m.read(G_NETMAP_N);
                 if n >= MAX_NETMAP {
                     m.fault("NETMAP inbox full", id);
@@ -786,10 +848,10 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
         Some(k @ (MsgType::Luxes | MsgType::Shadows)) => {
             // (object, related object): an entry for an object of this worker's
             // permanent memory, seen by another worker.
-            let x = if h.length > 0 { in_word(m, PORT) } else { 0 };
-            let y = if h.length > 1 { in_word(m, PORT) } else { 0 };
+            let x = if h.length > 0 { c.word(m) } else { 0 };
+            let y = if h.length > 1 { c.word(m) } else { 0 };
             for _ in 2..h.length {
-                let _ = in_word(m, PORT);
+                let _ = c.word(m);
             }
             if let Some(nets) = nets::Nets::of(m) {
                 let kind = if k == MsgType::Luxes {
@@ -838,11 +900,11 @@ fn open_scene<S: Scalar, M: Machine>(m: &mut M) -> Option<Scene> {
 
 /// OBJ: kind, id, surface, the shape's data → a record in the permanent arena, its address
 /// on the list.
-fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: u8, len: u32) {
+fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32) {
     use ppds_raytrace::{store_cone, store_patch, store_polygon, store_sphere};
-    let kind = in_word(m, port);
-    let id = in_word(m, port);
-    let surface = in_word(m, port);
+    let kind = port.word(m);
+    let id = port.word(m);
+    let surface = port.word(m);
     let mut perm = Arena::from_words(load4(m, G_PERM));
     let stored = match MsgType::from_code(kind) {
         Some(MsgType::Sphere) => {
@@ -858,7 +920,7 @@ fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: u8, len: u32) {
             store_cone(m, &mut perm, id, surface, b, rb, a, ra)
         }
         Some(MsgType::Polygon) => {
-            let n = in_word(m, port);
+            let n = port.word(m);
             let w = S::WORDS as u32;
             if 4 + n * 3 * w != len {
                 m.fault("polygon message length does not match its vertex count", n);
@@ -894,42 +956,49 @@ fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: u8, len: u32) {
     m.write(G_NOBJ, n + 1);
 }
 
-/// OBJR: owner, root offset, n, then n words of the owner's permanent memory, into the
-/// cache. When the cache is full it is emptied first (every cached memory dropped; the
-/// pixels that need them fetch them again).
-fn receive_memory<M: Machine>(m: &mut M, port: u8, len: u32) {
-    let owner = in_word(m, port);
-    let root = in_word(m, port);
-    let n = in_word(m, port);
-    if n + 3 != len || owner as usize >= MAX_NODES {
+/// OBJR packet: owner, root offset, n, offset, then words `offset..` of the owner's
+/// permanent memory (n words in all). The first packet (offset 0) makes room in the cache:
+/// when it is full the cache is emptied first (every cached memory dropped; the pixels
+/// that need them fetch them again). Every packet's words go straight to their place.
+fn place_memory<M: Machine>(m: &mut M, h: &Header, prefix: &[u32]) -> Place {
+    let (owner, root, n, off) = (prefix[0], prefix[1], prefix[2], prefix[3]);
+    let chunk = h.length - 4;
+    if owner as usize >= MAX_NODES || off.checked_add(chunk).is_none_or(|e| e > n) {
         m.fault("malformed memory transfer", owner);
     }
-    let base = m.read(G_CACHE_BASE);
-    let mut top = m.read(G_CACHE_TOP);
-    let end = m.read(G_CACHE_END);
-    if top + n > end {
-        // Evict everything.
-        for node in 0..MAX_NODES as u32 {
-            let e = CACHE_TABLE + node * CACHE_ENTRY;
-            if m.read(e) == CACHE_LOADED {
-                m.write(e, CACHE_EMPTY);
+    let e = CACHE_TABLE + owner * CACHE_ENTRY;
+    if off == 0 {
+        let base = m.read(G_CACHE_BASE);
+        let mut top = m.read(G_CACHE_TOP);
+        let end = m.read(G_CACHE_END);
+        if top + n > end {
+            // Evict everything.
+            for node in 0..MAX_NODES as u32 {
+                let e = CACHE_TABLE + node * CACHE_ENTRY;
+                if m.read(e) == CACHE_LOADED {
+                    m.write(e, CACHE_EMPTY);
+                }
+            }
+            let ev = m.read(G_EVICTIONS);
+            m.write(G_EVICTIONS, ev + 1);
+            top = base;
+            if top + n > end {
+                m.fault("a remote memory is larger than the cache", n);
             }
         }
-        let ev = m.read(G_EVICTIONS);
-        m.write(G_EVICTIONS, ev + 1);
-        top = base;
-        if top + n > end {
-            m.fault("a remote memory is larger than the cache", n);
-        }
+        m.write(e + 1, top);
+        m.write(e + 2, root);
+        m.write(G_CACHE_TOP, top + n);
     }
-    for i in 0..n {
-        let v = in_word(m, port);
-        m.write(top + i, v);
+    Place::Direct(m.read(e + 1) + off)
+}
+
+/// The last words of a memory transfer are in: the memory is in the cache.
+fn memory_in<M: Machine>(m: &mut M, h: &Header, prefix: &[u32]) {
+    let (owner, n, off) = (prefix[0], prefix[2], prefix[3]);
+    if off + (h.length - 4) == n {
+        let e = CACHE_TABLE + owner * CACHE_ENTRY;
+        m.write(e, CACHE_LOADED);
+        m.annotate(note::MEMORY_IN, n);
     }
-    let e = CACHE_TABLE + owner * CACHE_ENTRY;
-    m.write(e + 1, top);
-    m.write(e + 2, root);
-    m.write(e, CACHE_LOADED);
-    m.write(G_CACHE_TOP, top + n);
-    m.annotate(note::MEMORY_IN, n);
 }

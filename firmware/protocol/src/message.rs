@@ -20,6 +20,34 @@ pub struct Header {
     pub source: u32,
     /// Payload length in words.
     pub length: u32,
+    /// The link-level routing stamp that travels in the type word's upper half on the
+    /// links between C40s (`docs/protocol.md`, "Routing"): the port the last hop sent
+    /// the message on, its buffer class and the hops it has made. 0 for messages made
+    /// here and on the printer port.
+    pub route: u32,
+}
+
+/// The routing stamp: in the type word, bits 16–18 the port the message was sent on
+/// (by the node it just left), bit 19 its buffer class, bits 20–27 the nodes that have
+/// forwarded it.
+pub mod stamp {
+    /// A stamp for a message sent on `port` in buffer class `class` after `hops`
+    /// forwards.
+    pub const fn new(port: u8, class: u32, hops: u32) -> u32 {
+        (port as u32 & 7) | (class & 1) << 3 | (hops & 0xFF) << 4
+    }
+    /// The port the message was sent on.
+    pub const fn port(s: u32) -> u8 {
+        (s & 7) as u8
+    }
+    /// The buffer class.
+    pub const fn class(s: u32) -> u32 {
+        (s >> 3) & 1
+    }
+    /// Forwards so far.
+    pub const fn hops(s: u32) -> u32 {
+        (s >> 4) & 0xFF
+    }
 }
 
 impl Header {
@@ -30,19 +58,27 @@ impl Header {
             kind: kind as u32,
             source,
             length,
+            route: 0,
         }
     }
-    /// The header's words in wire order.
+    /// The header's words in wire order (the type word carries the routing stamp in its
+    /// upper half).
     pub const fn words(&self) -> [u32; HEADER_WORDS] {
-        [self.destination, self.kind, self.source, self.length]
+        [
+            self.destination,
+            (self.kind & 0xFFFF) | self.route << 16,
+            self.source,
+            self.length,
+        ]
     }
-    /// A header from its words.
+    /// A header from its words (the type word split into the type and the stamp).
     pub const fn from_words(w: [u32; HEADER_WORDS]) -> Header {
         Header {
             destination: w[0],
-            kind: w[1],
+            kind: w[1] & 0xFFFF,
             source: w[2],
             length: w[3],
+            route: w[1] >> 16,
         }
     }
     /// The message type, if the code is known.
@@ -68,7 +104,10 @@ macro_rules! message_types {
             pub const ALL: &'static [MsgType] = &[$(MsgType::$name),*];
 
             /// The type with this code.
+            /// (Only the low 16 bits are the code: on the links the upper half of
+            /// the type word carries the routing stamp, [`stamp`].)
             pub const fn from_code(code: u32) -> Option<MsgType> {
+                let code = code & 0xFFFF;
                 $( if code == $code { return Some(MsgType::$name); } )*
                 None
             }
@@ -154,6 +193,10 @@ message_types! {
     PixList = 0x303, "PIXLIST";
     /// Node → root: objects a node now holds (`UPDATE`).
     Update = 0x304, "UPDATE";
+    /// Node → root: the node has its STOP and will return once this has left (the
+    /// root stops the network farthest nodes first, so no STOP has to pass a node that
+    /// has returned).
+    Bye = 0x305, "BYE";
 
     // ---- node ↔ node ----
     /// Node → node: request the receiver's permanent memory (`REQMEM`, §4.4.2).
@@ -175,6 +218,13 @@ message_types! {
     NetMap = 0x407, "NETMAP";
     /// Node → node: synchronisation after object transfers (`FLASH`).
     Flash = 0x408, "FLASH";
+
+    // ---- link level (one hop, never forwarded; docs/protocol.md, "Routing") ----
+    /// Node → neighbour: a landing buffer of the receiver's is free again (one credit of
+    /// the class in the stamp). Header only.
+    Ack = 0x500, "ACK";
+    /// Node → neighbour, once at start: "I am node `source`". Header only.
+    Hello = 0x501, "HELLO";
 }
 
 impl fmt::Display for MsgType {
@@ -196,6 +246,26 @@ mod tests {
             }
         }
         assert_eq!(MsgType::from_code(0xDEAD), None);
+        assert_eq!(MsgType::from_code(0x7_0206), Some(MsgType::Pack));
+    }
+
+    #[test]
+    fn the_stamp_travels_in_the_type_word_and_round_trips() {
+        let mut h = Header::new(9, MsgType::Bv, 3, 13);
+        h.route = stamp::new(5, 1, 7);
+        let w = h.words();
+        assert_eq!(w[1] & 0xFFFF, MsgType::Bv as u32);
+        let back = Header::from_words(w);
+        assert_eq!(back, h);
+        assert_eq!(back.msg_type(), Some(MsgType::Bv));
+        assert_eq!(
+            (
+                stamp::port(back.route),
+                stamp::class(back.route),
+                stamp::hops(back.route)
+            ),
+            (5, 1, 7)
+        );
     }
 
     #[test]

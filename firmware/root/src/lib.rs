@@ -38,11 +38,10 @@ use c40::regs::{Iie, Interrupt};
 use c40::{Machine, Scalar};
 use core::marker::PhantomData;
 use jobs::{Jobs, Rect};
-use ppds_protocol::mailbox::{self, Mailbox, MAILBOX_WORDS};
+use ppds_protocol::mailbox::{self as mailbox, Cursor, Mailbox, Place, Receiver, MAILBOX_WORDS};
 use ppds_protocol::motion::{MotionState, RandomMotion, MAX_MOVERS};
 use ppds_protocol::net::note;
 use ppds_protocol::pool::Pool;
-use ppds_protocol::port::in_word;
 use ppds_protocol::{Header, MsgType, NetConfig, HEADER_WORDS, MAX_NODES, PC};
 pub use tiles::{assign, Bounds, Tiles};
 
@@ -118,6 +117,10 @@ const G_MOTION_HEAD: Addr = G + 0x87;
 const G_MOTION_TAIL: Addr = G + 0x88;
 /// UPDATE messages received (all frames).
 const G_UPDATES: Addr = G + 0x89;
+/// BYE messages received.
+const G_BYES: Addr = G + 0x8A;
+/// Words per scalar (`S::WORDS`), for the interrupt routines.
+const G_SCALAR_WORDS: Addr = G + 0x8B;
 /// START flag bits (bit 0, RGB pixels, and bit 1, the local-first search, are the
 /// workers' business).
 const START_COHERENCE: u32 = 4;
@@ -127,10 +130,8 @@ const START_RANDOM_MOTION: u32 = 8;
 pub const DEFAULT_NET_THRESHOLD: f64 = 0.01;
 /// The mailbox.
 const MAILBOX: Addr = G + 0x100;
-/// Per-port forwarding scratch (4 words each).
-const SCRATCH: Addr = MAILBOX + MAILBOX_WORDS;
 /// Requesters of work (a ring of node ids).
-const RQ_RING: Addr = SCRATCH + 24;
+const RQ_RING: Addr = MAILBOX + MAILBOX_WORDS;
 const RQ_SLOTS: u32 = MAX_NODES as u32;
 /// Next row of each image tile.
 const TILE_NEXT: Addr = RQ_RING + RQ_SLOTS;
@@ -183,8 +184,11 @@ pub const MAX_MOTION: u32 = 64;
 const MOTION_SLOT_WORDS: u32 = 1 + 2 + MAX_MOTION * 7;
 const MOTION_SLOTS: u32 = 2;
 const MOTION_RING: Addr = JOBS.cursors + MAX_NODES as u32;
+/// Each worker's distance from the root in hops (from the stamp of its GO), for
+/// stopping the network farthest nodes first.
+const HOPS: Addr = MOTION_RING + MOTION_SLOTS * MOTION_SLOT_WORDS;
 /// The first word past the root's data.
-pub const END: Addr = MOTION_RING + MOTION_SLOTS * MOTION_SLOT_WORDS;
+pub const END: Addr = HOPS + MAX_NODES as u32;
 
 const _: () = assert!(
     END <= LOCAL_SRAM_BASE + 0x1_0000,
@@ -225,7 +229,8 @@ impl<S: Scalar> Root<S> {
             G_SCALARS + S_THRESHOLD * S::WORDS as u32,
             S::from_f64(DEFAULT_NET_THRESHOLD),
         );
-        let mb = Mailbox::new(m, MAILBOX);
+        m.write(G_SCALAR_WORDS, S::WORDS as u32);
+        let mb = Mailbox::new(m, MAILBOX, net.pc_port);
         SMALL.init(m);
         RELAY.init(m);
         m.set_ivtp(IVT);
@@ -234,6 +239,7 @@ impl<S: Scalar> Root<S> {
         let iie = m.iie();
         m.set_iie(Iie(iie.bits() | Iie::ALL_ICRDY));
         m.enable_interrupts();
+        mb.hello(m, &net);
 
         // 1. The view, lights and surfaces, then the bounds.
         wait_for(m, |m| m.read(G_FLAGS) & FLAG_BOUNDS != 0);
@@ -290,7 +296,7 @@ impl<S: Scalar> Root<S> {
                 m.critical(|m| {
                     let h = m.read(G_OBJ_HEAD);
                     m.write(G_OBJ_HEAD, h.wrapping_add(1));
-                    // The PC port may have been masked while the ring was full.
+                    // The PC port may have been held while the ring was full.
                     unmask(m, net.pc_port);
                 });
             }
@@ -421,13 +427,20 @@ impl<S: Scalar> Root<S> {
             relieve(m, &net);
             m.read(G_FLAGS) & FLAG_STOP != 0
         });
-        // A worker that has its STOP returns and forwards nothing more, so a STOP that
-        // has to pass through it must be sent first: highest ids first, which sends the
-        // farther nodes' STOPs first on the networks whose shortest routes from the root
-        // pass through lower ids only (the PPDS, grids with the root in the corner,
-        // lines). Other networks could strand a STOP (docs/coherence.md).
-        for worker in net.workers().collect::<ArrayIds>().rev() {
-            SMALL.send(m, &net, &mb, worker, MsgType::Stop, 0, |_, _| 0);
+        // A worker that has its STOP says BYE and returns, and forwards nothing more;
+        // every route from the root to a node at distance d passes only nodes nearer
+        // than d. So: STOP to the farthest nodes first, and the next nearer ones only
+        // once every farther one has said BYE.
+        let far = net.workers().map(|n| m.read(HOPS + n)).max().unwrap_or(0);
+        let mut stopped = 0;
+        for d in (0..=far).rev() {
+            for worker in net.workers() {
+                if m.read(HOPS + worker) == d {
+                    SMALL.send(m, &net, &mb, worker, MsgType::Stop, 0, |_, _| 0);
+                    stopped += 1;
+                }
+            }
+            wait_for(m, |m| m.read(G_BYES) >= stopped);
         }
         // Let every queued message leave before the program ends.
         wait_for(m, |m| (0..6).all(|p| mb.pending(m, p) == 0));
@@ -436,34 +449,6 @@ impl<S: Scalar> Root<S> {
 }
 
 use ppds_protocol::mailbox::wait_until as wait_for;
-
-/// Worker ids in an array (no allocation), to walk them backwards.
-struct ArrayIds {
-    ids: [u32; MAX_NODES],
-    n: usize,
-}
-
-impl FromIterator<u32> for ArrayIds {
-    fn from_iter<I: IntoIterator<Item = u32>>(it: I) -> Self {
-        let mut a = ArrayIds {
-            ids: [0; MAX_NODES],
-            n: 0,
-        };
-        for id in it {
-            if a.n < MAX_NODES {
-                a.ids[a.n] = id;
-                a.n += 1;
-            }
-        }
-        a
-    }
-}
-
-impl ArrayIds {
-    fn rev(&self) -> impl Iterator<Item = u32> + '_ {
-        self.ids[..self.n].iter().rev().copied()
-    }
-}
 
 fn save_net<M: Machine>(m: &mut M, net: &NetConfig) {
     m.write(CFG, net.me);
@@ -922,25 +907,26 @@ fn hand_out_job<M: Machine>(
 }
 
 fn unmask<M: Machine>(m: &mut M, port: u8) {
-    if port > 5 {
-        return;
-    }
-    Mailbox::at(MAILBOX).release(m, port);
+    let net = load_net(m);
+    mailbox::release(
+        m,
+        &net,
+        &Mailbox::at(MAILBOX),
+        port,
+        &RootRx::<()>(PhantomData),
+    );
 }
 
-/// Unmasks the worker ports that were masked while every relay buffer was busy, once
-/// one is free again.
+/// Resumes the worker ports held while every relay buffer was busy, once one is free.
 fn relieve<M: Machine>(m: &mut M, net: &NetConfig) {
-    m.critical(|m| {
-        let free = (0..RELAY.count).any(|i| m.read(RELAY.base + i * RELAY.size) == 1);
-        if free {
-            for p in 0..6u8 {
-                if p != net.pc_port {
-                    unmask(m, p);
-                }
+    let free = (0..RELAY.count).any(|i| m.read(RELAY.base + i * RELAY.size) == 1);
+    if free {
+        for p in 0..6u8 {
+            if p != net.pc_port && Mailbox::at(MAILBOX).held(m, p) {
+                unmask(m, p);
             }
         }
-    });
+    }
 }
 
 // ---- interrupt routines ------------------------------------------------------------
@@ -959,42 +945,105 @@ fn install<S: Scalar, M: Machine>(m: &mut M) {
     }
 }
 
-/// Reads `n` words from `port` into memory at `to` (the thesis's `in_msgk_float`).
-fn read_words<M: Machine>(m: &mut M, port: u8, to: Addr, n: u32) {
+/// Copies `n` payload words into memory at `to` (the thesis's `in_msgk_float`).
+fn read_words<M: Machine>(m: &mut M, c: &mut Cursor, to: Addr, n: u32) {
     for i in 0..n {
-        let w = in_word(m, port);
+        let w = c.word(m);
         m.write(to + i, w);
     }
 }
 
-/// The ICRDY routine of port `PORT` (Appendix B `c_int08`… → `cpuint(port)`).
+/// The ICRDY routine of port `PORT` (Appendix B `c_int08`… → `cpuint(port)`): the link
+/// layer reads what the FIFO holds and forwards what is not for the root; [`RootRx`]
+/// places and handles the root's messages.
 fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
     let net = load_net(m);
     let mb = Mailbox::at(MAILBOX);
-    let Some(h) = mailbox::receive_stored(m, &net, &mb, PORT, SCRATCH + 4 * PORT as u32, &SMALL)
-    else {
-        return;
-    };
-    let w = S::WORDS as u32;
-    let scalars = |m: &mut M, k: u32, n: u32| read_words(m, PORT, G_SCALARS + k * w, n * w);
+    mailbox::drain(m, &net, &mb, PORT, &RootRx::<S>(PhantomData));
+}
+
+/// The root's side of receiving. Objects and MOTION from the PC go straight into their
+/// rings, IMAGE blocks into a relay buffer; a full ring, or no free relay buffer, holds
+/// the port until the main loop has made room.
+struct RootRx<S>(PhantomData<S>);
+
+impl<S, M: Machine> Receiver<M> for RootRx<S> {
+    fn place(&self, m: &mut M, _port: u8, h: &Header, _prefix: &[u32]) -> Place {
+        match h.msg_type() {
+            Some(MsgType::Sphere | MsgType::Cone | MsgType::Polygon | MsgType::Patch) => {
+                if h.length + 1 > MAX_OBJECT_WORDS - 1 {
+                    m.fault("object message longer than the root's buffer", h.length);
+                }
+                let t = m.read(G_OBJ_TAIL);
+                if t.wrapping_sub(m.read(G_OBJ_HEAD)) >= OBJ_SLOTS {
+                    return Place::Hold;
+                }
+                Place::Direct(OBJ_RING + (t % OBJ_SLOTS) * MAX_OBJECT_WORDS + 1)
+            }
+            Some(MsgType::Motion) => {
+                if h.length > MOTION_SLOT_WORDS - 1 || h.length < 2 {
+                    m.fault("MOTION message longer than the root's buffer", h.length);
+                }
+                let t = m.read(G_MOTION_TAIL);
+                if t.wrapping_sub(m.read(G_MOTION_HEAD)) >= MOTION_SLOTS {
+                    return Place::Hold;
+                }
+                Place::Direct(MOTION_RING + (t % MOTION_SLOTS) * MOTION_SLOT_WORDS + 1)
+            }
+            Some(MsgType::Image) => {
+                if h.length > 4 + MAX_BLOCK {
+                    m.fault("IMAGE block larger than the root's relay buffer", h.length);
+                }
+                let Some(buf) = (0..RELAY.count)
+                    .map(|i| RELAY.base + i * RELAY.size)
+                    .find(|&b| m.read(b) == 1)
+                else {
+                    return Place::Hold;
+                };
+                m.write(buf, 0);
+                let relayed = Header::new(PC, MsgType::Image, h.source, h.length);
+                for (i, word) in relayed.words().into_iter().enumerate() {
+                    m.write(buf + 1 + i as u32, word);
+                }
+                Place::Direct(buf + 1 + HEADER_WORDS as u32)
+            }
+            _ => Place::Landing,
+        }
+    }
+
+    fn deliver(&self, m: &mut M, port: u8, h: &Header, _prefix: &[u32], payload: Addr) {
+        root_message::<M>(m, port, h, payload);
+    }
+}
+
+/// A message for the root, its payload at `payload`.
+fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
+    let net = load_net(m);
+    let mb = Mailbox::at(MAILBOX);
+    let h = *h;
+    let mut c = Cursor::new(payload);
+    // The scalar size is the firmware's; the root keeps it in memory for its routines.
+    let w = m.read(G_SCALAR_WORDS);
+    let scalars =
+        |m: &mut M, c: &mut Cursor, k: u32, n: u32| read_words(m, c, G_SCALARS + k * w, n * w);
     match h.msg_type() {
-        Some(MsgType::From) => scalars(m, S_FROM, 3),
-        Some(MsgType::At) => scalars(m, S_AT, 3),
-        Some(MsgType::Up) => scalars(m, S_UP, 3),
-        Some(MsgType::Angle) => scalars(m, S_ANGLE, 1),
+        Some(MsgType::From) => scalars(m, &mut c, S_FROM, 3),
+        Some(MsgType::At) => scalars(m, &mut c, S_AT, 3),
+        Some(MsgType::Up) => scalars(m, &mut c, S_UP, 3),
+        Some(MsgType::Angle) => scalars(m, &mut c, S_ANGLE, 1),
         Some(MsgType::Resolution) => {
-            let wd = in_word(m, PORT);
-            let ht = in_word(m, PORT);
+            let wd = c.word(m);
+            let ht = c.word(m);
             m.write(G_WIDTH, wd);
             m.write(G_HEIGHT, ht);
         }
-        Some(MsgType::Background) => scalars(m, S_BG, 3),
+        Some(MsgType::Background) => scalars(m, &mut c, S_BG, 3),
         Some(MsgType::Light) => {
             let n = m.read(G_LIGHTS);
             if n >= MAX_LIGHTS {
                 m.fault("more lights than the root holds", n + 1);
             }
-            read_words(m, PORT, LIGHTS + n * 3 * w, 3 * w);
+            read_words(m, &mut c, LIGHTS + n * 3 * w, 3 * w);
             m.write(G_LIGHTS, n + 1);
         }
         Some(MsgType::Surface) => {
@@ -1002,85 +1051,70 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             if n >= MAX_SURFACES {
                 m.fault("more surfaces than the root holds", n + 1);
             }
-            read_words(m, PORT, SURFACES + n * 8 * w, 8 * w);
+            read_words(m, &mut c, SURFACES + n * 8 * w, 8 * w);
             m.write(G_SURFACES, n + 1);
         }
         Some(MsgType::Bounds) => {
-            scalars(m, S_BOUNDS, 6);
+            scalars(m, &mut c, S_BOUNDS, 6);
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_BOUNDS);
         }
         Some(k @ (MsgType::Sphere | MsgType::Cone | MsgType::Polygon | MsgType::Patch)) => {
-            if h.length + 1 > MAX_OBJECT_WORDS - 1 {
-                m.fault("object message longer than the root's buffer", h.length);
-            }
-            let t = m.read(G_OBJ_TAIL);
-            let slot = OBJ_RING + (t % OBJ_SLOTS) * MAX_OBJECT_WORDS;
+            // The payload is already in its ring slot (`RootRx::place`).
+            let slot = payload - 1;
             m.write(slot, k as u32);
-            read_words(m, PORT, slot + 1, h.length);
             m.write(slot + MAX_OBJECT_WORDS - 1, h.length + 1);
+            let t = m.read(G_OBJ_TAIL);
             m.write(G_OBJ_TAIL, t.wrapping_add(1));
-            if t.wrapping_add(1).wrapping_sub(m.read(G_OBJ_HEAD)) >= OBJ_SLOTS {
-                // Ring full: stop listening to the PC until the main loop catches up.
-                mask(m, PORT);
-            }
         }
         Some(MsgType::Start) => {
-            let frames = in_word(m, PORT);
-            let flags = in_word(m, PORT);
-            let rows = in_word(m, PORT);
-            let max_pixs = in_word(m, PORT);
+            let frames = c.word(m);
+            let flags = c.word(m);
+            let rows = c.word(m);
+            let max_pixs = c.word(m);
             m.write(G_FRAMES, frames);
             m.write(G_FLAGS2, flags);
             m.write(G_BLOCK_ROWS, rows);
             m.write(G_MAX_PIXS, max_pixs);
-            read_words(m, PORT, G_SCALARS + S_EPS * w, w);
-            let seed = in_word(m, PORT);
+            read_words(m, &mut c, G_SCALARS + S_EPS * w, w);
+            let seed = c.word(m);
             m.write(G_SEED, seed);
-            read_words(m, PORT, G_SCALARS + S_SPEED * w, w);
+            read_words(m, &mut c, G_SCALARS + S_SPEED * w, w);
             // Optional: the number of spheres the random motion moves (0 = all), then
             // the illumination nets' threshold.
             let mut have = 5 + 2 * w;
             if h.length > have {
-                let moving = in_word(m, PORT);
+                let moving = c.word(m);
                 m.write(G_MOVING, moving);
                 have += 1;
             }
             if h.length >= have + w {
-                read_words(m, PORT, G_SCALARS + S_THRESHOLD * w, w);
+                read_words(m, &mut c, G_SCALARS + S_THRESHOLD * w, w);
                 have += w;
             }
             for _ in have..h.length {
-                let _ = in_word(m, PORT);
+                let _ = c.word(m);
             }
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_START);
         }
         Some(MsgType::Motion) => {
-            let t = m.read(G_MOTION_TAIL);
-            if t.wrapping_sub(m.read(G_MOTION_HEAD)) >= MOTION_SLOTS {
-                m.fault("MOTION ring full (the PC port should be masked)", t);
-            }
-            if h.length > MOTION_SLOT_WORDS - 1 || h.length < 2 {
-                m.fault("MOTION message longer than the root's buffer", h.length);
-            }
-            let slot = MOTION_RING + (t % MOTION_SLOTS) * MOTION_SLOT_WORDS;
+            // The payload is already in its ring slot (`RootRx::place`).
+            let slot = payload - 1;
             m.write(slot, h.length);
-            read_words(m, PORT, slot + 1, h.length);
             let n = m.read(slot + 2);
+            let w = m.read(G_SCALAR_WORDS);
             if 2 + n * (1 + 3 * w) != h.length {
                 m.fault("MOTION length does not match its object count", n);
             }
+            let t = m.read(G_MOTION_TAIL);
             m.write(G_MOTION_TAIL, t.wrapping_add(1));
-            if t.wrapping_add(1).wrapping_sub(m.read(G_MOTION_HEAD)) >= MOTION_SLOTS {
-                mask(m, PORT);
-            }
         }
         Some(MsgType::Update) => {
             // Pairs (object id, 1 = now holds it / 0 = dropped it): the holder lists.
             for _ in 0..h.length / 2 {
-                let id = in_word(m, PORT);
-                let holds = in_word(m, PORT);
+                let id = c.word(m);
+                let holds = c.word(m);
                 if let Some(i) = find_mover(m, id) {
                     let k = h.source / 32;
                     if k < 4 {
@@ -1092,7 +1126,7 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
                 }
             }
             for _ in 0..h.length % 2 {
-                let _ = in_word(m, PORT);
+                let _ = c.word(m);
             }
             let n = m.read(G_UPDATES);
             m.write(G_UPDATES, n + 1);
@@ -1101,10 +1135,10 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
             // Rectangles (x0, y0, x1, y1), inclusive: recorded here, merged by the main
             // loop once every worker has said GO.
             for _ in 0..h.length / 4 {
-                let x0 = in_word(m, PORT);
-                let y0 = in_word(m, PORT);
-                let x1 = in_word(m, PORT);
-                let y1 = in_word(m, PORT);
+                let x0 = c.word(m);
+                let y0 = c.word(m);
+                let x1 = c.word(m);
+                let y1 = c.word(m);
                 let n = m.read(G_RECTS);
                 if n >= MAX_RECTS_IN || x1 > 0xFFFF || y1 > 0xFFFF || x0 > x1 || y0 > y1 {
                     if n >= MAX_RECTS_IN {
@@ -1119,7 +1153,7 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
                 m.write(G_RECTS, n + 1);
             }
             for _ in 0..h.length % 4 {
-                let _ = in_word(m, PORT);
+                let _ = c.word(m);
             }
         }
         Some(MsgType::Stop) => {
@@ -1129,47 +1163,32 @@ fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
         Some(MsgType::Go) => {
             let n = m.read(G_GO);
             m.write(G_GO, n + 1);
+            if (h.source as usize) < MAX_NODES {
+                let hops = ppds_protocol::message::stamp::hops(h.route) + 1;
+                m.write(HOPS + h.source, hops);
+            }
+        }
+        Some(MsgType::Bye) => {
+            let n = m.read(G_BYES);
+            m.write(G_BYES, n + 1);
         }
         Some(MsgType::Rq) => {
             let t = m.read(G_RQ_TAIL);
             m.write(RQ_RING + t % RQ_SLOTS, h.source);
             m.write(G_RQ_TAIL, t.wrapping_add(1));
         }
-        Some(MsgType::Image) => relay_image(m, &net, &mb, PORT, h),
+        Some(MsgType::Image) => relay_image(m, &net, &mb, payload),
         _ => m.fault("the root received a message it does not handle", h.kind),
     }
 }
 
-fn mask<M: Machine>(m: &mut M, port: u8) {
-    Mailbox::at(MAILBOX).hold(m, port);
-}
-
-/// An IMAGE block for the PC: read into a free relay buffer and queue it to the printer
-/// port. If that was the last free buffer, stop listening to the workers until the
-/// printer port has drained one (`relieve`).
-fn relay_image<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, port: u8, h: Header) {
-    if h.length > 4 + MAX_BLOCK {
-        m.fault("IMAGE block larger than the root's relay buffer", h.length);
-    }
-    let Some(buf) = (0..RELAY.count)
-        .map(|i| RELAY.base + i * RELAY.size)
-        .find(|&b| m.read(b) == 1)
-    else {
-        m.fault(
-            "no free relay buffer (the port should have been masked)",
-            port as u32,
-        );
-    };
-    m.write(buf, 0);
-    let msg = buf + 1;
-    let relayed = Header {
-        destination: PC,
-        ..h
-    };
-    for (i, word) in relayed.words().into_iter().enumerate() {
-        m.write(msg + i as u32, word);
-    }
-    read_words(m, port, msg + HEADER_WORDS as u32, h.length);
+/// An IMAGE block for the PC, already in the relay buffer `RootRx::place` chose: count
+/// its pixels and queue it to the printer port. (When no buffer is free the next IMAGE
+/// holds its port until the printer port has drained one, `relieve`.)
+fn relay_image<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, payload: Addr) {
+    let msg = payload - HEADER_WORDS as u32;
+    let buf = msg - 1;
+    let length = m.read(msg + 3);
     let x0 = m.read(msg + 4);
     let y0 = m.read(msg + 5);
     let x1 = m.read(msg + 6);
@@ -1178,15 +1197,7 @@ fn relay_image<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, port: u8, h
         (x1.wrapping_sub(x0).wrapping_add(1)).wrapping_mul(y1.wrapping_sub(y0).wrapping_add(1));
     let got = m.read(G_PIXELS);
     m.write(G_PIXELS, got.wrapping_add(pixels));
-    if !mb.send(m, net.pc_port, msg, HEADER_WORDS as u32 + h.length, buf) {
+    if !mb.send(m, net.pc_port, msg, HEADER_WORDS as u32 + length, buf) {
         m.fault("the printer-port queue is full", net.pc_port as u32);
-    }
-    let free = (0..RELAY.count).any(|i| m.read(RELAY.base + i * RELAY.size) == 1);
-    if !free {
-        for p in 0..6u8 {
-            if p != net.pc_port {
-                mask(m, p);
-            }
-        }
     }
 }
