@@ -36,12 +36,14 @@ impl Program for WorkerProg {
 
 /// A scalar as the PC sends it.
 pub fn s(x: f64) -> u32 {
-    F40::from_f64(x).to_words()[0]
+    // The wire's conversion (`Scalar::from_f64`, the nearest single, as `pc::encode`
+    // writes every scalar), not the inherent `F40::from_f64` (the nearest extended).
+    <F40 as Scalar>::from_f64(x).to_words()[0]
 }
 
 /// A value as the firmware holds it after the PC sent it.
 pub fn f40(x: f64) -> f64 {
-    F40::from_f64(x).to_f64()
+    stored(<F40 as Scalar>::from_f64(x)).to_f64()
 }
 
 /// How the objects move.
@@ -469,11 +471,11 @@ pub fn frame_scenes(cfg: &Config) -> Vec<Scene> {
             } else {
                 (*moving as usize).min(movers.len())
             };
-            let mut motion = RandomMotion::<F40>::new(*seed, F40::from_f64(*speed));
+            let mut motion = RandomMotion::<F40>::new(*seed, <F40 as Scalar>::from_f64(*speed));
             let mut centers: Vec<[F40; 3]> = movers[..n]
                 .iter()
                 .map(|(_, c)| {
-                    [F40::from_f64(c.x), F40::from_f64(c.y), F40::from_f64(c.z)].map(stored)
+                    [c.x, c.y, c.z].map(|v| stored(<F40 as Scalar>::from_f64(v)))
                 })
                 .collect();
             for _ in 1..cfg.frames {
