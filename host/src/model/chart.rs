@@ -28,6 +28,10 @@ pub mod thesis {
     }
 }
 
+/// The curves reach at least this many workers: the 4×4×4 grid's 63, beyond TI's
+/// 27-node network (thesis §6.2.2).
+pub const MIN_WORKERS_DRAWN: usize = 63;
+
 /// One line or set of points.
 pub struct Series {
     /// Legend text.
@@ -236,7 +240,7 @@ pub fn write_charts(
                 .map(|v| v.iter().map(|(k, y)| (*k as f64, *y)).collect())
                 .unwrap_or_default()
         };
-        let maxp = m.keys().copied().max().unwrap_or(1).max(27);
+        let maxp = m.keys().copied().max().unwrap_or(1).max(MIN_WORKERS_DRAWN);
         let (z, c) = group_z_c(fit, pts, g);
         // Equation 5 as a curve over 1..maxp workers with the fitted S, the group's
         // objects and its mean measured coherence.
@@ -310,7 +314,7 @@ pub fn write_charts(
         .flat_map(|m| m.keys().copied())
         .max()
         .unwrap_or(1)
-        .max(27);
+        .max(MIN_WORKERS_DRAWN);
     let mut series = vec![Series {
         name: "thesis Figure 29: T = 8.5 s, S = 0.1209, Z = 20, coherence 95 %".into(),
         points: (1..=maxp)
