@@ -74,7 +74,7 @@ fn coherence_stops_paying_when_most_of_thesis_160_moves() {
         rows.push((moving, f / c, coh));
     }
     let _ = std::fs::remove_file(&path);
-    // Measured (docs/coherence.md): 10 moving ≈ 5×, 160 moving below 1×.
+    // Measured (docs/coherence.md): 10 moving 5.2×, 40 2.0×, 80 1.25×, 160 0.91×.
     assert!(rows[0].1 > 2.0, "10 of 160 moving pays: {:?}", rows[0]);
     assert!(
         rows[3].1 < 1.0,
