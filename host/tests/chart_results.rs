@@ -53,6 +53,7 @@ fn sample() -> BenchFile {
                 max_frame_error_pct: 1.0,
                 mean_frame_error_pct: 0.5,
                 real_time_factor: 3.8,
+                ..QuantumPoint::default()
             },
         ],
         functional_wall_seconds: vec![1.0],
@@ -60,6 +61,8 @@ fn sample() -> BenchFile {
         overhead_pairs: vec![5.5],
         overhead_frames: 2,
         overhead_timed_wall_seconds: vec![],
+        functional_cpu_seconds: vec![0.9],
+        overhead_timed_cpu_seconds: vec![],
         errors: vec![],
     });
     f.accuracy = Some(AccuracySection {
@@ -71,6 +74,7 @@ fn sample() -> BenchFile {
                 scalar: "c40".into(),
                 backend: "timed".into(),
                 wall_seconds: 1.0,
+                cpu_seconds: 0.9,
                 emulated_seconds: Some(2.0),
                 psnr_db: Some(60.0),
                 differing: 3,
@@ -80,6 +84,7 @@ fn sample() -> BenchFile {
                 scalar: "f64".into(),
                 backend: "functional".into(),
                 wall_seconds: 0.2,
+                cpu_seconds: 0.2,
                 emulated_seconds: None,
                 psnr_db: None,
                 differing: 0,
