@@ -627,10 +627,43 @@ fn root_box<W: Scalar>(shape: &Shape) -> ppds_root::Bounds<W> {
 /// assignment of objects to workers exactly (`ppds_root::assign` in the firmware's own
 /// arithmetic) and the worker's layout (`ppds_node::layout`).
 pub fn worker_memory<W: Scalar>(scene: &Scene, topology: &Topology) -> Vec<WorkerNeed> {
+    worker_memory_on::<W>(scene, topology, &partition::<W>(scene, topology))
+}
+
+/// The division of space the run uses (`ppds_protocol::tiles`): the thesis's equal split
+/// (§4.4.2) when every worker's part fits its memory, else the balanced split by object
+/// count (`Tiles::balanced`, over the objects' box centres as the root computes them).
+pub fn partition<W: Scalar>(scene: &Scene, topology: &Topology) -> Tiles {
+    let (n, root) = (topology.node_count() as u32, topology.root() as u32);
+    let plain = Tiles::for_network(n, root);
+    if worker_memory_on::<W>(scene, topology, &plain)
+        .iter()
+        .all(|w| w.fits)
+    {
+        return plain;
+    }
+    let mut centres: Vec<(f64, f64)> = scene
+        .objects
+        .iter()
+        .map(|o| {
+            let b = root_box::<W>(&o.shape);
+            let c = |k: usize| (b[k][0].to_f64() + b[k][1].to_f64()) / 2.0;
+            (c(0), c(1))
+        })
+        .collect();
+    Tiles::balanced(n, root, &mut centres)
+}
+
+/// [`worker_memory`] for the division of space `tiles`.
+pub fn worker_memory_on<W: Scalar>(
+    scene: &Scene,
+    topology: &Topology,
+    tiles: &Tiles,
+) -> Vec<WorkerNeed> {
     use ppds_raytrace::footprint::{footprint, scene_words, ShapeSize};
     let n = topology.node_count();
     let root = topology.root();
-    let tiles = Tiles::for_network(n as u32, root as u32);
+    let tiles = *tiles;
     let sb = encode::scene_bounds(scene);
     let bounds: ppds_root::Bounds<W> = [
         [stored::<W>(sb.min.x), stored::<W>(sb.max.x)],
@@ -1113,7 +1146,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     )
     .with_motion(motion_messages);
     let card = Card::new(pc, opts.printer_rate).map_err(RunError::Options)?;
-    let tiles = Tiles::for_network(topology.node_count() as u32, root as u32);
+    let tiles = partition::<F::Wire>(&scene, &topology);
 
     if opts.backend == Backend::Functional {
         let info = RunInfo {

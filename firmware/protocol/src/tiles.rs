@@ -10,6 +10,17 @@
 //! to the child nodes"). On the PPDS this gives Figure 19's four quarters, the root's
 //! quarter going to node 1.
 //!
+//! **Balanced split** (an option, not the thesis's: §4.4.2 accepts "an unbalanced
+//! distribution of objects", since objects move between spaces during animation). With
+//! [`Tiles::balanced`] the tile edges are not equal fractions of the scene's extent but
+//! quantiles of the objects' centres: the rows are cut so that each row holds objects in
+//! proportion to the workers it has (a tile shared by two tiles' owner counts half), and
+//! each row is cut across so that each tile holds its share. Every worker then gets about
+//! 1/W of the objects (plus those on its edges), however the scene is laid out. The tile
+//! grid, ownership, neighbours and image tiles stay as they are; only the space each tile
+//! covers changes. The PC computes the edges from the scene and burns them into the
+//! root's configuration, as it does the grid.
+//!
 //! The image is cut into the same grid: image tile `t` is the part of the image that
 //! tile `t` of space projects to for a camera looking down −z with +y up, as the thesis's
 //! scenes do. It is each worker's static allocation (Figure 20); for other cameras it is
@@ -27,6 +38,23 @@ pub struct Tiles {
     pub rows: u32,
     /// The worker owning tile `t` (row-major), for `t < cols·rows`.
     pub owner: [u8; MAX_NODES],
+    /// The tile edges of a balanced split; `None`: the thesis's equal split.
+    pub cuts: Option<Cuts>,
+}
+
+/// Most rows a tile grid has (√`MAX_NODES`, rounded down).
+pub const MAX_ROWS: usize = 11;
+
+/// The tile edges of a balanced split, in scene units (as `f32` bits: the configuration
+/// stays comparable, and small enough to travel into the emulator's coroutine): `y[r]` is the edge between rows `r` and `r + 1`
+/// (row 0 is the top), `x[t]` the edge between tile `t` and the next tile of its row.
+/// The outer edges are open: a tile at the border reaches to infinity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Cuts {
+    /// Row edges, top to bottom (`rows − 1` used).
+    pub y: [u32; MAX_ROWS],
+    /// Column edges per tile (`cols − 1` per row used).
+    pub x: [u32; MAX_NODES],
 }
 
 impl Tiles {
@@ -60,7 +88,95 @@ impl Tiles {
             };
             owner[root as usize] = merged as u8;
         }
-        Tiles { cols, rows, owner }
+        Tiles {
+            cols,
+            rows,
+            owner,
+            cuts: None,
+        }
+    }
+
+    /// [`Tiles::for_network`]'s grid with a balanced split of space: the edges are
+    /// quantiles of the objects' x–y centres `centres` (sorted here, in place), weighted
+    /// so that each worker's tiles hold about the same number of objects (see the module
+    /// documentation). With no objects it is the equal split.
+    pub fn balanced(nodes: u32, root: u32, centres: &mut [(f64, f64)]) -> Tiles {
+        let mut t = Tiles::for_network(nodes, root);
+        if centres.is_empty() || t.count() < 2 || t.rows as usize > MAX_ROWS {
+            return t;
+        }
+        let n = t.count() as usize;
+        // Each tile's share: 1 / the number of tiles its owner has.
+        let mut tiles_of = [0u32; MAX_NODES];
+        for k in 0..n {
+            tiles_of[t.owner[k] as usize] += 1;
+        }
+        let share = |k: usize| 1.0 / tiles_of[t.owner[k] as usize].max(1) as f64;
+        let total: f64 = (0..n).map(share).sum();
+        let (cols, rows) = (t.cols as usize, t.rows as usize);
+        let row_share = |r: usize| (0..cols).map(|c| share(r * cols + c)).sum::<f64>();
+        let mut cuts = Cuts {
+            y: [0; MAX_ROWS],
+            x: [0; MAX_NODES],
+        };
+        // Rows, top (largest y) first.
+        centres.sort_unstable_by(|a, b| b.1.total_cmp(&a.1).then(a.0.total_cmp(&b.0)));
+        let count = centres.len();
+        let edge = |i: usize, v: &dyn Fn(usize) -> f64| -> f64 {
+            // Between element i−1 and element i of the sorted run (i in 1..len).
+            (v(i - 1) + v(i)) / 2.0
+        };
+        let mut bounds = [0usize; MAX_ROWS + 1];
+        let mut acc = 0.0;
+        for r in 0..rows {
+            acc += row_share(r);
+            bounds[r + 1] = if r + 1 == rows {
+                count
+            } else {
+                ((count as f64 * acc / total + 0.5) as usize).clamp(bounds[r], count)
+            };
+        }
+        for r in 0..rows.saturating_sub(1) {
+            let i = bounds[r + 1];
+            let y = if i == 0 {
+                centres[0].1
+            } else if i >= count {
+                centres[count - 1].1
+            } else {
+                edge(i, &|k| centres[k].1)
+            };
+            cuts.y[r] = (y as f32).to_bits();
+        }
+        // Within each row, columns left to right.
+        for r in 0..rows {
+            let run = &mut centres[bounds[r]..bounds[r + 1]];
+            run.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+            let m = run.len();
+            let rs = row_share(r);
+            let mut acc = 0.0;
+            let mut prev = 0usize;
+            for c in 0..cols.saturating_sub(1) {
+                acc += share(r * cols + c);
+                let i = if rs > 0.0 {
+                    ((m as f64 * acc / rs + 0.5) as usize).clamp(prev, m)
+                } else {
+                    prev
+                };
+                prev = i;
+                let x = if m == 0 {
+                    0.0
+                } else if i == 0 {
+                    run[0].0
+                } else if i >= m {
+                    run[m - 1].0
+                } else {
+                    edge(i, &|k| run[k].0)
+                };
+                cuts.x[r * cols + c] = (x as f32).to_bits();
+            }
+        }
+        t.cuts = Some(cuts);
+        t
     }
 
     /// Number of tiles.
@@ -150,6 +266,9 @@ pub type Bounds<S> = [[S; 2]; 3];
 /// The arithmetic is the firmware's own scalar, so the PC running this function with the
 /// same scalar type predicts the root's decisions exactly.
 pub fn assign<S: Scalar>(bounds: &Bounds<S>, tiles: &Tiles, object: &Bounds<S>) -> u128 {
+    if let Some(cuts) = &tiles.cuts {
+        return assign_cut(tiles, cuts, object);
+    }
     let mut mask = 0u128;
     let cols = S::from_i32(tiles.cols as i32);
     let rows = S::from_i32(tiles.rows as i32);
@@ -177,9 +296,41 @@ pub fn assign<S: Scalar>(bounds: &Bounds<S>, tiles: &Tiles, object: &Bounds<S>) 
     mask
 }
 
+/// [`assign`] for a balanced split: every tile whose space (edges included) the object's
+/// x–y extent overlaps. The edges are converted to the firmware's scalar, so the PC
+/// predicts the root exactly here too.
+fn assign_cut<S: Scalar>(tiles: &Tiles, cuts: &Cuts, object: &Bounds<S>) -> u128 {
+    let (cols, rows) = (tiles.cols as usize, tiles.rows as usize);
+    let y = |r: usize| S::from_f64(f32::from_bits(cuts.y[r]) as f64);
+    let x = |t: usize| S::from_f64(f32::from_bits(cuts.x[t]) as f64);
+    let mut mask = 0u128;
+    for r in 0..rows {
+        // Row r spans [y(r), y(r − 1)]; the top row has no upper edge, the bottom no
+        // lower one.
+        if r > 0 && object[1][0] > y(r - 1) {
+            continue;
+        }
+        if r + 1 < rows && object[1][1] < y(r) {
+            continue;
+        }
+        for c in 0..cols {
+            let t = r * cols + c;
+            if c > 0 && object[0][1] < x(t - 1) {
+                continue;
+            }
+            if c + 1 < cols && object[0][0] > x(t) {
+                continue;
+            }
+            mask |= 1u128 << tiles.owner[t];
+        }
+    }
+    mask
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    extern crate std;
 
     #[test]
     fn the_ppds_is_four_quarters_with_the_root_quarter_on_node_1() {
@@ -242,6 +393,50 @@ mod tests {
         assert_eq!(t.home(1), 0);
         let n = t.helpers(4, &mut h);
         assert_eq!(&h[..n], &[5, 3, 1]);
+    }
+
+    #[test]
+    fn a_balanced_split_gives_each_ppds_worker_a_third_of_a_lopsided_scene() {
+        // 300 points crowded into the top-left quarter (the root's, merged into node 1)
+        // and 30 elsewhere: the equal split gives node 1 most of them, the balanced
+        // split about a third each.
+        let mut pts = std::vec::Vec::new();
+        for i in 0..300 {
+            pts.push((-9.0 + (i % 17) as f64 * 0.5, 1.0 + (i / 17) as f64 * 0.45));
+        }
+        for i in 0..30 {
+            pts.push((-9.0 + i as f64 * 0.6, -9.0 + (i % 7) as f64 * 2.5));
+        }
+        let b: Bounds<f64> = [[-10.0, 10.0], [-10.0, 10.0], [-1.0, 1.0]];
+        let count = |t: &Tiles| {
+            let mut n = [0u32; 4];
+            for &(x, y) in &pts {
+                let m = assign(&b, t, &[[x, x], [y, y], [0.0, 0.0]]);
+                for (w, c) in n.iter_mut().enumerate() {
+                    if m & (1 << w) != 0 {
+                        *c += 1;
+                    }
+                }
+            }
+            n
+        };
+        let plain = count(&Tiles::for_network(4, 0));
+        assert!(plain[1] >= 300, "{plain:?}");
+        let mut c = pts.clone();
+        let t = Tiles::balanced(4, 0, &mut c);
+        let n = count(&t);
+        assert_eq!(n[0], 0);
+        // A third is 110; points on the 0.5-spaced columns that an edge goes through
+        // count on both sides.
+        for w in 1..4 {
+            assert!((100..=135).contains(&n[w]), "{n:?}");
+        }
+        // Points on an edge go to both sides, as objects on an edge do.
+        let y = f32::from_bits(t.cuts.unwrap().y[0]) as f64;
+        let m = assign(&b, &t, &[[0.0, 0.0], [y, y], [0.0, 0.0]]);
+        assert_eq!(m.count_ones(), 2, "{m:b}");
+        // No objects: the equal split.
+        assert_eq!(Tiles::balanced(4, 0, &mut []), Tiles::for_network(4, 0));
     }
 
     #[test]
