@@ -87,6 +87,17 @@ impl<S: Scalar> Worker<S> {
         m.set_ivtp(IVT);
         install::<S, M>(m);
         mailbox::install_dmaint::<M, MAILBOX>(m);
+        let dh: [c40::machine::Handler<M>; 6] = [
+            dmaint::<M, 0>,
+            dmaint::<M, 1>,
+            dmaint::<M, 2>,
+            dmaint::<M, 3>,
+            dmaint::<M, 4>,
+            dmaint::<M, 5>,
+        ];
+        for (p, f) in dh.into_iter().enumerate() {
+            m.install_handler(Interrupt::DmaInt(p as u8).vector(), f);
+        }
         let iie = m.iie();
         m.set_iie(Iie(iie.bits() | Iie::ALL_ICRDY));
         m.enable_interrupts();
@@ -463,15 +474,16 @@ pub(crate) fn serve_pending<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox
             m.read(G_REQ_PENDING + 2),
             m.read(G_REQ_PENDING + 3),
         ];
+        // Cleared first: a request whose queue is still full marks itself again.
+        for k in 0..4 {
+            m.write(G_REQ_PENDING + k, 0);
+        }
         for (k, word) in pending.into_iter().enumerate() {
             for b in 0..32 {
                 if word & (1 << b) != 0 {
                     serve(m, net, mb, (k * 32 + b) as u32);
                 }
             }
-        }
-        for k in 0..4 {
-            m.write(G_REQ_PENDING + k, 0);
         }
     });
 }
@@ -512,7 +524,23 @@ fn serve<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, requester: u32) {
         chunk,
         hdr,
     ) {
-        m.fault("memory-transfer queue full", requester);
+        // The port's queue is full (many workers asked at once): serve this request
+        // when a transfer has gone (`dmaint`).
+        m.write(hdr, 1);
+        let k = G_REQ_PENDING + (requester / 32) % 4;
+        let word = m.read(k);
+        m.write(k, word | (1 << (requester % 32)));
+    }
+}
+
+/// The DMAINTn routine: the link layer's work, then any memory request that found its
+/// port's queue full.
+fn dmaint<M: Machine, const PORT: u8>(m: &mut M) {
+    let mb = Mailbox::at(MAILBOX);
+    mb.on_dmaint(m, PORT);
+    if m.read(G_BUILT) == 1 && (0..4).any(|k| m.read(G_REQ_PENDING + k) != 0) {
+        let net = load_net(m);
+        serve_pending(m, &net, &mb);
     }
 }
 

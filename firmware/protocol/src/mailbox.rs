@@ -52,6 +52,8 @@ use c40::Machine;
 
 /// Entries per port queue.
 pub const QUEUE: u32 = 32;
+/// Entries of each queue kept for forwards: one per landing buffer of the node.
+pub const FORWARD_RESERVE: u32 = 6 * (LANDING[0] + LANDING[1]);
 /// Words per entry.
 const ENTRY: u32 = 4;
 
@@ -298,7 +300,7 @@ impl Mailbox {
             let k = m.read(src + 1) & 0xFFFF;
             m.write(src + 1, k | stamp::new(port, 0, 0) << 16);
         }
-        self.push(m, port, [src, len, done, NO_ACK])
+        self.push_own(m, port, [src, len, done, NO_ACK])
     }
 
     /// Enqueues a stream: a message to `dest` of type `kind` whose payload is made from
@@ -342,7 +344,26 @@ impl Mailbox {
         m.write(desc + D_N, n);
         m.write(desc + D_CHUNK, chunk.max(1));
         m.write(desc + D_NEXT, 0);
-        self.push(m, port, [desc, STREAM, done, NO_ACK])
+        self.push_own(m, port, [desc, STREAM, done, NO_ACK])
+    }
+
+    /// Enqueues one of this node's own messages, leaving [`FORWARD_RESERVE`] entries
+    /// free: a forward (pushed from the ICRDY routine, which cannot wait) then always
+    /// finds room, since no more messages than there are landing buffers can be
+    /// waiting to be forwarded.
+    fn push_own<M: Machine>(&self, m: &mut M, port: u8, e: [u32; 4]) -> bool {
+        m.critical(|m| {
+            let q = self.port(port);
+            let used = m.read(q + TAIL).wrapping_sub(m.read(q + HEAD));
+            // Nothing is forwarded to the printer port (messages for the PC end at the
+            // root), so its queue needs no reserve.
+            let reserve = if self.credited(m, port) {
+                FORWARD_RESERVE
+            } else {
+                0
+            };
+            used + reserve < QUEUE && self.push(m, port, e)
+        })
     }
 
     fn push<M: Machine>(&self, m: &mut M, port: u8, e: [u32; 4]) -> bool {
