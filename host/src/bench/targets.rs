@@ -356,6 +356,19 @@ pub fn rows(f: &BenchFile) -> Vec<TargetRow> {
                             p.max_diff,
                             if s.identical_across_workers {
                                 "bit-identical".to_string()
+                            } else if s.worker_differences.is_empty() {
+                                let ran: Vec<String> =
+                                    s.processors.iter().map(|p| p.workers.to_string()).collect();
+                                format!(
+                                    "not shown: only {} worker(s) ran ({} the same frames); the other runs failed: {}",
+                                    ran.join(" and "),
+                                    if ran.len() >= 2 { "bit-identical on" } else { "nothing to compare" },
+                                    s.errors
+                                        .iter()
+                                        .map(|e| e.lines().next().unwrap_or(""))
+                                        .collect::<Vec<_>>()
+                                        .join("; ")
+                                )
                             } else {
                                 format!("differ: {}", s.worker_differences.join("; "))
                             }

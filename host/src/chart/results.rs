@@ -180,7 +180,7 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
             for p in &s.quanta {
                 let _ = writeln!(
                     o,
-                    "| {}{} | {:.4} | {:.2} | {:.2} | {:.2} | {:.4} % | {:.4} % | {:.2} | {:.2} |",
+                    "| {}{} | {:.4} | {:.2} | {} | {:.2} | {:.4} % | {:.4} % | {:.2} | {} |",
                     p.quantum,
                     if p.quantum == s.default_quantum {
                         " (default)"
@@ -191,7 +191,11 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                     },
                     p.emulated_seconds,
                     p.wall_median,
-                    p.cpu_median,
+                    if p.cpu_median > 0.0 {
+                        format!("{:.2}", p.cpu_median)
+                    } else {
+                        "—".into()
+                    },
                     p.real_time_factor,
                     p.max_frame_error_pct,
                     p.mean_frame_error_pct,
@@ -200,10 +204,10 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                     } else {
                         0.0
                     },
-                    if p.cpu_median > 0.0 {
-                        refc / p.cpu_median
+                    if p.cpu_median > 0.0 && refc > 0.0 {
+                        format!("{:.2}", refc / p.cpu_median)
                     } else {
-                        0.0
+                        "—".into()
                     }
                 );
             }
@@ -218,11 +222,16 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                     );
                 }
                 _ => {
-                    let _ = writeln!(
+                    let _ =
+                        writeln!(
                         o,
-                        "| functional, f64 | — (untimed) | {:.2} | {:.2} | — | — | — | {:.2} | — |",
+                        "| functional, f64 | — (untimed) | {:.2} | {} | — | — | — | {:.2} | — |",
                         s.functional_wall_median,
-                        crate::bench::model::median(&s.functional_cpu_seconds),
+                        if s.functional_cpu_seconds.is_empty() {
+                            "—".to_string()
+                        } else {
+                            format!("{:.2}", crate::bench::model::median(&s.functional_cpu_seconds))
+                        },
                         if s.functional_wall_median > 0.0 {
                             refw / s.functional_wall_median
                         } else {
@@ -271,6 +280,19 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                             write!(reading, "No quantum above the reference stays within 1 %. ");
                     }
                 }
+                let rounds: Vec<String> = r
+                    .wall_seconds
+                    .iter()
+                    .zip(&d.wall_seconds)
+                    .map(|(a, b)| format!("{:.2}", a / b.max(1e-9)))
+                    .collect();
+                if rounds.len() > 1 {
+                    let _ = write!(
+                        reading,
+                        "Round by round, reference ÷ default wall time was {} (the other jobs' load moves single runs by 2× and more; the figure is the ratio of the medians). ",
+                        rounds.join(", ")
+                    );
+                }
                 let fastest = s
                     .quanta
                     .iter()
@@ -285,7 +307,7 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                         r.wall_median,
                         if fp.wall_median > 0.0 { r.wall_median / fp.wall_median } else { 0.0 },
                         if fp.wall_median > 0.0 && r.wall_median / fp.wall_median < 5.0 {
-                            " — below fidelity-speed's 5×: a larger quantum saves scheduler switches, not the emulated arithmetic, memory and link work, which is what the wall time is made of once the switches are few."
+                            " — below fidelity-speed's 5×: a larger quantum saves scheduler switches, not the emulated arithmetic, memory and link work, so the wall time levels off once the switches are few (here, beyond the default)."
                         } else {
                             "."
                         }
