@@ -52,9 +52,12 @@ fn go(o: &RunOptions, what: &str) -> Result<RunSummary, String> {
 
 /// A run and the host CPU seconds it took.
 fn go_cpu(o: &RunOptions, what: &str) -> Result<(RunSummary, f64), String> {
-    let c0 = cpu_seconds();
+    // In whole clock ticks: their difference over 100 is a short decimal, which the
+    // bench file's JSON keeps exactly.
+    let ticks = || (cpu_seconds() * 100.0).round() as u64;
+    let c0 = ticks();
     let r = run::run(o).map_err(|e| format!("{what}: {e}"))?;
-    Ok((r, cpu_seconds() - c0))
+    Ok((r, ticks().saturating_sub(c0) as f64 / 100.0))
 }
 
 /// Speed and fidelity: per round, the functional run (f64) and then the timed run (C40)
