@@ -30,11 +30,20 @@ fn run(words: u32, both: bool) -> (u64, u64, usize) {
             let _ = m.read(input_fifo(3));
         }
     });
-    net.connect((0, 0), (1, 3), LinkTiming::default()).expect("wiring");
+    net.connect((0, 0), (1, 3), LinkTiming::default())
+        .expect("wiring");
     let out = net.run();
     out.result.as_ref().expect("the transfer runs");
-    let words_done = out.links[0].events.iter().filter(|e| matches!(e, LinkEvent::Word(_))).count();
-    let handovers = out.links[0].events.iter().filter(|e| matches!(e, LinkEvent::Handover(_))).count();
+    let words_done = out.links[0]
+        .events
+        .iter()
+        .filter(|e| matches!(e, LinkEvent::Word(_)))
+        .count();
+    let handovers = out.links[0]
+        .events
+        .iter()
+        .filter(|e| matches!(e, LinkEvent::Handover(_)))
+        .count();
     let first = out.links[0].events.iter().find_map(|e| match e {
         LinkEvent::Word(w) => Some(w.start),
         _ => None,
@@ -43,7 +52,11 @@ fn run(words: u32, both: bool) -> (u64, u64, usize) {
         LinkEvent::Word(w) => Some(w.complete),
         _ => None,
     });
-    (last.unwrap_or(0) - first.unwrap_or(0), words_done as u64, handovers)
+    (
+        last.unwrap_or(0) - first.unwrap_or(0),
+        words_done as u64,
+        handovers,
+    )
 }
 
 fn main() {

@@ -79,16 +79,23 @@ fn traffic(q: u64) -> u64 {
         }
         m.disable_interrupts();
     });
-    net.connect((0, 0), (1, 3), LinkTiming::default()).expect("wiring");
+    net.connect((0, 0), (1, 3), LinkTiming::default())
+        .expect("wiring");
     let out = net.run();
     out.result.as_ref().expect("the traffic runs");
     out.end_time()
 }
 
 fn main() {
-    for (name, f) in [("global SRAM ping-pong", sram as fn(u64) -> u64), ("comm-port traffic with interrupts", traffic)] {
+    for (name, f) in [
+        ("global SRAM ping-pong", sram as fn(u64) -> u64),
+        ("comm-port traffic with interrupts", traffic),
+    ] {
         println!("{name}");
-        println!("{:>10} {:>14} {:>10} {:>10}", "quantum", "end (cycles)", "error", "host ms");
+        println!(
+            "{:>10} {:>14} {:>10} {:>10}",
+            "quantum", "end (cycles)", "error", "host ms"
+        );
         let mut exact = 0;
         for q in [0u64, 1, 5, 20, 100, 1000, 10_000, 100_000] {
             let t = Instant::now();

@@ -42,8 +42,8 @@ pub mod network;
 pub mod node;
 pub mod sched;
 pub mod time;
-pub mod trace;
 pub mod topology;
+pub mod trace;
 
 pub use error::{Fault, NodeId, SimError, WaitReason};
 pub use meter::{SimMeter, C40};

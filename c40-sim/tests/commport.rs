@@ -58,9 +58,16 @@ fn a_pingpong_takes_the_hand_computed_time() {
         out.result.as_ref().unwrap();
         assert_eq!(out.nodes[0].time, 208, "quantum {q}");
         for i in 0..10 {
-            assert_eq!(out.nodes[0].core.memory.peek(LOCAL_SRAM_BASE + i), Some(i + 1000));
+            assert_eq!(
+                out.nodes[0].core.memory.peek(LOCAL_SRAM_BASE + i),
+                Some(i + 1000)
+            );
         }
-        let words = out.links[0].events.iter().filter(|e| matches!(e, LinkEvent::Word(_))).count();
+        let words = out.links[0]
+            .events
+            .iter()
+            .filter(|e| matches!(e, LinkEvent::Word(_)))
+            .count();
         let handovers = out.links[0].events.len() - words;
         assert_eq!((words, handovers), (20, 19));
     }
@@ -73,7 +80,10 @@ fn blocking_accesses_are_exact_at_any_quantum() {
         let out = pingpong_net(SimConfig::default().with_quantum(q), 25).run();
         out.result.unwrap();
         assert_eq!(out.nodes[0].time, reference.nodes[0].time, "quantum {q}");
-        assert_eq!(out.links[0].events, reference.links[0].events, "quantum {q}");
+        assert_eq!(
+            out.links[0].events, reference.links[0].events,
+            "quantum {q}"
+        );
     }
 }
 
@@ -132,10 +142,21 @@ fn cpcr_reads_show_the_token_moving() {
     let out = net.run();
     out.result.unwrap();
     let mem = &out.nodes[0].core.memory;
-    assert_eq!(mem.peek(LOCAL_SRAM_BASE).unwrap() & cpcr::PORT_DIR, 0, "node 0 owns the token at reset");
+    assert_eq!(
+        mem.peek(LOCAL_SRAM_BASE).unwrap() & cpcr::PORT_DIR,
+        0,
+        "node 0 owns the token at reset"
+    );
     let after = mem.peek(LOCAL_SRAM_BASE + 1).unwrap();
-    assert_eq!(after & cpcr::PORT_DIR, cpcr::PORT_DIR, "the token moved to node 1: {after:#x}");
-    assert_eq!(cpcr::decode_level((after & cpcr::INPUT_LEVEL) >> cpcr::INPUT_LEVEL_SHIFT), 1);
+    assert_eq!(
+        after & cpcr::PORT_DIR,
+        cpcr::PORT_DIR,
+        "the token moved to node 1: {after:#x}"
+    );
+    assert_eq!(
+        cpcr::decode_level((after & cpcr::INPUT_LEVEL) >> cpcr::INPUT_LEVEL_SHIFT),
+        1
+    );
 }
 
 #[test]
@@ -172,7 +193,9 @@ fn a_full_fifo_to_nowhere_blocks_the_writer() {
         }
     });
     match net.run().result.unwrap_err() {
-        SimError::Deadlock { blocked, .. } => assert_eq!(blocked[0].reason, WaitReason::OutputFifo { port: 1 }),
+        SimError::Deadlock { blocked, .. } => {
+            assert_eq!(blocked[0].reason, WaitReason::OutputFifo { port: 1 })
+        }
         other => panic!("{other}"),
     }
 }
@@ -180,14 +203,22 @@ fn a_full_fifo_to_nowhere_blocks_the_writer() {
 #[test]
 fn bad_wiring_is_refused_with_a_clear_message() {
     let mut net = pair(SimConfig::default());
-    let e = net.connect((0, 0), (1, 1), LinkTiming::default()).unwrap_err();
+    let e = net
+        .connect((0, 0), (1, 1), LinkTiming::default())
+        .unwrap_err();
     assert!(e.to_string().contains("both own the token"), "{e}");
-    let e = net.connect((0, 3), (1, 4), LinkTiming::default()).unwrap_err();
+    let e = net
+        .connect((0, 3), (1, 4), LinkTiming::default())
+        .unwrap_err();
     assert!(e.to_string().contains("neither owns the token"), "{e}");
     net.connect((0, 0), (1, 3), LinkTiming::default()).unwrap();
-    let e = net.connect((0, 0), (1, 4), LinkTiming::default()).unwrap_err();
+    let e = net
+        .connect((0, 0), (1, 4), LinkTiming::default())
+        .unwrap_err();
     assert!(e.to_string().contains("already connected"), "{e}");
-    let e = net.connect((0, 7), (1, 4), LinkTiming::default()).unwrap_err();
+    let e = net
+        .connect((0, 7), (1, 4), LinkTiming::default())
+        .unwrap_err();
     assert!(e.to_string().contains("no comm port 7"), "{e}");
 }
 
@@ -263,8 +294,15 @@ mod mixed {
             let reference = run(seed, c40_sim::WORD_TIME);
             exact.result.as_ref().unwrap();
             reference.result.as_ref().unwrap();
-            assert_eq!(exact.result.is_ok(), reference.result.is_ok(), "seed {seed}");
-            assert_eq!(exact.links[0].events, reference.links[0].events, "seed {seed}");
+            assert_eq!(
+                exact.result.is_ok(),
+                reference.result.is_ok(),
+                "seed {seed}"
+            );
+            assert_eq!(
+                exact.links[0].events, reference.links[0].events,
+                "seed {seed}"
+            );
             let t = |o: &c40_sim::RunOutcome| o.nodes.iter().map(|n| n.time).collect::<Vec<_>>();
             assert_eq!(t(&exact), t(&reference), "seed {seed}");
             assert_eq!(reference.links[0].late_actions, 0);
@@ -291,13 +329,21 @@ mod mixed {
                     .collect::<Vec<_>>()
                     .len()
             };
-            assert_eq!(words(&exact), words(&loose), "seed {seed}: the words sent are the same");
-            let sum = |o: &c40_sim::RunOutcome| o.nodes[1].core.memory.peek(LOCAL_SRAM_BASE + 0x600);
+            assert_eq!(
+                words(&exact),
+                words(&loose),
+                "seed {seed}: the words sent are the same"
+            );
+            let sum =
+                |o: &c40_sim::RunOutcome| o.nodes[1].core.memory.peek(LOCAL_SRAM_BASE + 0x600);
             assert_eq!(sum(&exact), sum(&loose));
             if exact.nodes[1].time != loose.nodes[1].time {
                 differs += 1;
             }
         }
-        assert!(differs > 0, "a 2000-cycle quantum should change some timing");
+        assert!(
+            differs > 0,
+            "a 2000-cycle quantum should change some timing"
+        );
     }
 }

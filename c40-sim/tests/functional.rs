@@ -205,7 +205,11 @@ fn a_dma_send_arrives_by_interrupt_on_both_backends_with_the_same_memory() {
     to.result.unwrap();
 
     for i in 0..words {
-        assert_eq!(fo.cores[1].memory.peek(OUT + i), Some(0xA000 + i), "word {i}");
+        assert_eq!(
+            fo.cores[1].memory.peek(OUT + i),
+            Some(0xA000 + i),
+            "word {i}"
+        );
         assert_eq!(
             fo.cores[1].memory.peek(OUT + i),
             to.nodes[1].core.memory.peek(OUT + i)
@@ -230,7 +234,10 @@ struct Doubler {
 impl Device for Doubler {
     fn run(&mut self, port: &mut DevicePort<'_>) -> Next {
         self.runs += 1;
-        assert!(port.now() >= self.last_now, "a device's clock never goes back");
+        assert!(
+            port.now() >= self.last_now,
+            "a device's clock never goes back"
+        );
         self.last_now = port.now();
         while let Some(w) = port.read() {
             self.pending.push(w * 2);
@@ -288,7 +295,10 @@ fn halting_a_channel_is_refused_with_a_clear_error() {
     let mut f = FunctionalNetwork::new();
     f.add_node(MemoryMap::PPDS, Halt);
     let e = f.run().result.unwrap_err().to_string();
-    assert!(e.contains("node 0") && e.contains("port 1") && e.contains("ICH/OCH"), "{e}");
+    assert!(
+        e.contains("node 0") && e.contains("port 1") && e.contains("ICH/OCH"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -27,7 +27,11 @@ struct Row {
 }
 
 fn animate(speed: f64) -> Vec<Row> {
-    let motion = Motion::Random { seed: 1, speed, moving: 0 };
+    let motion = Motion::Random {
+        seed: 1,
+        speed,
+        moving: 0,
+    };
     let coh = Config::new(thesis20(), W, H, FRAMES, true, motion.clone());
     let full = Config::new(thesis20(), W, H, FRAMES, false, motion);
     let rc = run(&coh);
@@ -37,7 +41,11 @@ fn animate(speed: f64) -> Vec<Row> {
     let mut rows = Vec::new();
     println!("speed {speed}: frame | re-traced | coherence | time coh / full (ms) | speed-up | error coh: differ, max, PSNR | error full | coh ≠ full");
     for k in 0..FRAMES as usize {
-        assert_eq!(rf.retraced(k), (W * H) as usize, "the full run re-traces everything");
+        assert_eq!(
+            rf.retraced(k),
+            (W * H) as usize,
+            "the full run re-traces everything"
+        );
         if k > 0 {
             for (i, p) in predicted.iter_mut().enumerate() {
                 if rc.received[k][i] {
@@ -53,7 +61,11 @@ fn animate(speed: f64) -> Vec<Row> {
             full_s: rf.frame_seconds(k),
             coh_err: error(&rc.frames[k], &reference, W, H),
             full_err: error(&rf.frames[k], &reference, W, H),
-            method: rc.frames[k].iter().zip(&rf.frames[k]).filter(|(a, b)| a != b).count(),
+            method: rc.frames[k]
+                .iter()
+                .zip(&rf.frames[k])
+                .filter(|(a, b)| a != b)
+                .count(),
         };
         assert_eq!(row.coh_err, error(&predicted, &reference, W, H));
         println!(
@@ -74,7 +86,10 @@ fn animate(speed: f64) -> Vec<Row> {
         rows.push(row);
     }
     for (k, r) in rows.iter().enumerate().skip(1) {
-        assert!(r.coh_s < r.full_s, "speed {speed}, frame {k}: coherence is faster");
+        assert!(
+            r.coh_s < r.full_s,
+            "speed {speed}, frame {k}: coherence is faster"
+        );
     }
     rows
 }
@@ -97,7 +112,10 @@ fn thesis20_speed_1_coherence_against_full_rerender() {
     // Measured (docs/coherence.md): 87–88 % coherence; the method adds no error on this
     // scene at this size; both runs differ from the f64 reference in 2 pixels of frame 5,
     // by 1 grey level (the C40's arithmetic).
-    assert_eq!(retraced, [3072, 387, 371, 375, 385, 385, 367, 371, 387, 371]);
+    assert_eq!(
+        retraced,
+        [3072, 387, 371, 375, 385, 385, 367, 371, 387, 371]
+    );
     assert_eq!(method, [0; 10]);
     assert_eq!(coh_err, [0, 0, 0, 0, 0, 2, 0, 0, 0, 0]);
     assert_eq!(full_err, coh_err);
@@ -108,7 +126,10 @@ fn thesis20_speed_5_coherence_against_full_rerender() {
     let rows = animate(5.0);
     let [retraced, method, coh_err, full_err] = figures(&rows);
     // Measured: fewer pixels each frame as the spheres wander out of the view.
-    assert_eq!(retraced, [3072, 471, 411, 355, 345, 299, 300, 295, 295, 273]);
+    assert_eq!(
+        retraced,
+        [3072, 471, 411, 355, 345, 299, 300, 295, 295, 273]
+    );
     assert_eq!(method, [0; 10]);
     assert_eq!(coh_err, [0; 10]);
     assert_eq!(full_err, [0; 10]);

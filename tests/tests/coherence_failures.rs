@@ -66,7 +66,14 @@ fn scripted(name: &str, script: Vec<Vec<(u32, [f64; 3])>>) -> (Config, Config) {
     let scene = scene_file(name);
     let frames = script.len() as u32 + 1;
     (
-        Config::new(scene.clone(), W, H, frames, true, Motion::Script(script.clone())),
+        Config::new(
+            scene.clone(),
+            W,
+            H,
+            frames,
+            true,
+            Motion::Script(script.clone()),
+        ),
         Config::new(scene, W, H, frames, false, Motion::Script(script)),
     )
 }
@@ -137,13 +144,20 @@ fn a_move_across_two_node_spaces_is_kept_by_the_old_holder() {
     report("fail-far-move", &m);
     // No neighbour of node 3 took A, so node 3 keeps it, outside its space, in both
     // frames; nobody sent it anywhere.
-    let kept: Vec<(usize, u32)> = rc.notes_with(note::KEPT_OUTSIDE).iter().map(|&(n, _, v)| (n, v)).collect();
+    let kept: Vec<(usize, u32)> = rc
+        .notes_with(note::KEPT_OUTSIDE)
+        .iter()
+        .map(|&(n, _, v)| (n, v))
+        .collect();
     assert_eq!(kept, vec![(3, 1), (3, 1)]);
     assert!(rc.notes_with(note::XFER_SENT).is_empty());
     // Measured: with the true nearest-hit search the image does not suffer — node 3's
     // space (its BV) now reaches over A, and rays there fetch node 3's memory: 0 pixels.
     for r in &m {
-        assert_eq!((r.differ, r.coh_vs_reference.0, r.full_vs_reference.0), (0, 0, 0));
+        assert_eq!(
+            (r.differ, r.coh_vs_reference.0, r.full_vs_reference.0),
+            (0, 0, 0)
+        );
     }
     // With the thesis's local-first search it does: node 5 traces its tile, finds the
     // large sphere behind A in its own memory first and never looks for A. Against the
@@ -159,7 +173,14 @@ fn a_move_across_two_node_spaces_is_kept_by_the_old_holder() {
     };
     let mut lost = Vec::new();
     for coherence in [false, true] {
-        let mut cfg = Config::new(scene_file("fail-far-move.nff"), W, H, 2, coherence, Motion::Script(vec![script[0].clone()]));
+        let mut cfg = Config::new(
+            scene_file("fail-far-move.nff"),
+            W,
+            H,
+            2,
+            coherence,
+            Motion::Script(vec![script[0].clone()]),
+        );
         cfg.topology = grid_3x2();
         cfg.local_first = true;
         let r = run(&cfg);

@@ -40,7 +40,18 @@ fn an_object_that_does_not_move_causes_no_pixel_to_be_retraced() {
         assert_eq!(r.frames[k], r.frames[0], "frame {k}: the image stays");
     }
     // Random motion at speed 0: nothing moves either.
-    let cfg = Config::new(scene, W, H, 2, true, Motion::Random { seed: 3, speed: 0.0, moving: 0 });
+    let cfg = Config::new(
+        scene,
+        W,
+        H,
+        2,
+        true,
+        Motion::Random {
+            seed: 3,
+            speed: 0.0,
+            moving: 0,
+        },
+    );
     let r = run(&cfg);
     assert_eq!(r.retraced(1), 0);
 }
@@ -76,7 +87,10 @@ fn sphere_box(c: DVec3, r: f64) -> [[f64; 2]; 3] {
     let mut b = [[0.0; 2]; 3];
     for k in 0..3 {
         let (lo, hi) = (c[k] - r, c[k] + r);
-        b[k] = [lo - (EXTENT_PAD + lo.abs() * EXTENT_PAD_REL), hi + (EXTENT_PAD + hi.abs() * EXTENT_PAD_REL)];
+        b[k] = [
+            lo - (EXTENT_PAD + lo.abs() * EXTENT_PAD_REL),
+            hi + (EXTENT_PAD + hi.abs() * EXTENT_PAD_REL),
+        ];
     }
     b
 }
@@ -100,7 +114,10 @@ fn project(cam: &Cam, b: &[[f64; 2]; 3]) -> BTreeSet<(u32, u32)> {
         y1 = y1.max(y);
     }
     for v in [x0 - margin, x1 + margin, y0 - margin, y1 + margin] {
-        assert!((v - v.round()).abs() > 1e-3, "projection too close to a pixel centre: {v}");
+        assert!(
+            (v - v.round()).abs() > 1e-3,
+            "projection too close to a pixel centre: {v}"
+        );
     }
     let xa = ((x0 - margin).ceil().max(0.0)) as u32;
     let xb = ((x1 + margin).floor().min(W as f64 - 1.0)) as i64;
@@ -183,8 +200,15 @@ fn net_of(scene: &Scene, mover: u32) -> BTreeSet<u32> {
             if n.dot(l) <= 0.0 {
                 continue;
             }
-            let blockers: Vec<u32> = hits(sp, p, l).iter().filter(|h| h.0 < dist).map(|h| sp[h.1].0).collect();
-            assert!(blockers.len() <= 1, "two objects on one shadow ray: the scene is ambiguous");
+            let blockers: Vec<u32> = hits(sp, p, l)
+                .iter()
+                .filter(|h| h.0 < dist)
+                .map(|h| sp[h.1].0)
+                .collect();
+            assert!(
+                blockers.len() <= 1,
+                "two objects on one shadow ray: the scene is ambiguous"
+            );
             if blockers.first() == Some(&mover) && id != mover {
                 net.insert(id);
             }
@@ -215,10 +239,21 @@ fn net_of(scene: &Scene, mover: u32) -> BTreeSet<u32> {
 fn a_moving_sphere_retraces_its_old_and_new_boxes_and_its_nets_objects() {
     let scene = nff(SCENE);
     let new_a = [0.6, 1.3, 0.2];
-    let cfg = Config::new(scene.clone(), W, H, 2, true, Motion::Script(vec![vec![(A, new_a)]]));
+    let cfg = Config::new(
+        scene.clone(),
+        W,
+        H,
+        2,
+        true,
+        Motion::Script(vec![vec![(A, new_a)]]),
+    );
     let scenes = frame_scenes(&cfg);
     let net = net_of(&scenes[0], A);
-    assert_eq!(net, BTreeSet::from([B, M]), "A shadows B and is reflected in M");
+    assert_eq!(
+        net,
+        BTreeSet::from([B, M]),
+        "A shadows B and is reflected in M"
+    );
     let cam = camera(&scene);
     let box_of = |s: &Scene, id: u32| {
         let (_, c, r, _) = spheres_of(s).into_iter().find(|o| o.0 == id).unwrap();
@@ -234,7 +269,11 @@ fn a_moving_sphere_retraces_its_old_and_new_boxes_and_its_nets_objects() {
         .filter(|&i| r.received[1][i as usize])
         .map(|i| (i % W, i / W))
         .collect();
-    eprintln!("expected {} pixels, re-traced {}", expected.len(), got.len());
+    eprintln!(
+        "expected {} pixels, re-traced {}",
+        expected.len(),
+        got.len()
+    );
     assert_eq!(got, expected);
     // And the frame is right.
     let e = error(&r.frames[1], &reference(&scenes[1], W, H), W, H);
@@ -244,4 +283,3 @@ fn a_moving_sphere_retraces_its_old_and_new_boxes_and_its_nets_objects() {
     let c = project(&cam, &box_of(&scenes[0], C));
     assert!(got.is_disjoint(&c));
 }
-

@@ -231,7 +231,12 @@ impl MemoryMap {
             } else {
                 (Region::Ram1, RAM1_BASE, off - RAM_BLOCK_WORDS)
             };
-            return Ok(Decoded { region, base, offset, wait_states: 0 });
+            return Ok(Decoded {
+                region,
+                base,
+                offset,
+                wait_states: 0,
+            });
         }
         let off = addr.wrapping_sub(PERIPHERAL_BASE);
         if off < PERIPHERAL_WORDS {
@@ -279,7 +284,10 @@ impl MemoryMap {
     #[inline]
     pub const fn decode_write(&self, addr: Addr) -> Result<Decoded, MapError> {
         match self.decode(addr) {
-            Ok(d) if !d.region.writable() => Err(MapError::ReadOnly { addr, region: d.region }),
+            Ok(d) if !d.region.writable() => Err(MapError::ReadOnly {
+                addr,
+                region: d.region,
+            }),
             other => other,
         }
     }
@@ -329,7 +337,11 @@ mod tests {
             0x8002_0000,
             0xFFFF_FFFF,
         ] {
-            assert_eq!(m.decode(addr), Err(MapError::Unmapped { addr }), "{addr:#x}");
+            assert_eq!(
+                m.decode(addr),
+                Err(MapError::Unmapped { addr }),
+                "{addr:#x}"
+            );
         }
     }
 
@@ -338,9 +350,15 @@ mod tests {
         let m = MemoryMap::PPDS;
         assert_eq!(
             m.decode_write(EPROM_BASE),
-            Err(MapError::ReadOnly { addr: EPROM_BASE, region: Region::Eprom })
+            Err(MapError::ReadOnly {
+                addr: EPROM_BASE,
+                region: Region::Eprom
+            })
         );
-        assert!(matches!(m.decode_write(0x10), Err(MapError::ReadOnly { .. })));
+        assert!(matches!(
+            m.decode_write(0x10),
+            Err(MapError::ReadOnly { .. })
+        ));
         assert!(m.decode_write(LOCAL_SRAM_BASE).is_ok());
     }
 

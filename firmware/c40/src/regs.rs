@@ -106,7 +106,8 @@ impl St {
     /// Analysis-module bit (Helios `ST_ANALYSIS`).
     pub const ANALYSIS: u32 = 1 << 16;
     /// The condition flags an arithmetic instruction can change.
-    pub const COND_FLAGS: u32 = Self::C | Self::V | Self::Z | Self::N | Self::UF | Self::LV | Self::LUF;
+    pub const COND_FLAGS: u32 =
+        Self::C | Self::V | Self::Z | Self::N | Self::UF | Self::LV | Self::LUF;
     /// Bits 17–31, reserved (their behaviour is not documented in the sources read).
     pub const RESERVED: u32 = !0x1_FFFF;
 
@@ -210,7 +211,10 @@ impl Interrupt {
             Interrupt::Tint0 => Some(Iif::TINT0_FLAG),
             Interrupt::DmaInt(n) => Some(1 << (25 + n as u32)),
             Interrupt::Tint1 => Some(Iif::TINT1_FLAG),
-            Interrupt::IcFull(_) | Interrupt::IcRdy(_) | Interrupt::OcRdy(_) | Interrupt::OcEmpty(_) => None,
+            Interrupt::IcFull(_)
+            | Interrupt::IcRdy(_)
+            | Interrupt::OcRdy(_)
+            | Interrupt::OcEmpty(_) => None,
         }
     }
 }
@@ -352,10 +356,38 @@ impl Die {
 #[repr(u8)]
 #[allow(missing_docs)]
 pub enum RegNo {
-    R0 = 0, R1, R2, R3, R4, R5, R6, R7,
-    Ar0, Ar1, Ar2, Ar3, Ar4, Ar5, Ar6, Ar7,
-    Dp, Ir0, Ir1, Bk, Sp, St, Die, Iie, Iif, Rs, Re, Rc,
-    R8, R9, R10, R11,
+    R0 = 0,
+    R1,
+    R2,
+    R3,
+    R4,
+    R5,
+    R6,
+    R7,
+    Ar0,
+    Ar1,
+    Ar2,
+    Ar3,
+    Ar4,
+    Ar5,
+    Ar6,
+    Ar7,
+    Dp,
+    Ir0,
+    Ir1,
+    Bk,
+    Sp,
+    St,
+    Die,
+    Iie,
+    Iif,
+    Rs,
+    Re,
+    Rc,
+    R8,
+    R9,
+    R10,
+    R11,
 }
 
 /// The C40 CPU register file (facts §4.1): twelve 40-bit extended-precision registers,
@@ -458,7 +490,9 @@ impl RegisterFile {
         match reg {
             R0 | R1 | R2 | R3 | R4 | R5 | R6 | R7 => ext(&mut self.r[reg as usize]),
             R8 | R9 | R10 | R11 => ext(&mut self.r[reg as usize - RegNo::R8 as usize + 8]),
-            Ar0 | Ar1 | Ar2 | Ar3 | Ar4 | Ar5 | Ar6 | Ar7 => self.ar[reg as usize - Ar0 as usize] = value,
+            Ar0 | Ar1 | Ar2 | Ar3 | Ar4 | Ar5 | Ar6 | Ar7 => {
+                self.ar[reg as usize - Ar0 as usize] = value
+            }
             Dp => self.dp = value,
             Ir0 => self.ir0 = value,
             Ir1 => self.ir1 = value,
@@ -529,8 +563,21 @@ mod tests {
     fn raw_values_round_trip_through_the_register_file() {
         let mut rf = RegisterFile::default();
         let all = [
-            RegNo::Ar3, RegNo::Dp, RegNo::Ir0, RegNo::Ir1, RegNo::Bk, RegNo::Sp, RegNo::St,
-            RegNo::Die, RegNo::Iie, RegNo::Iif, RegNo::Rs, RegNo::Re, RegNo::Rc, RegNo::R5, RegNo::R10,
+            RegNo::Ar3,
+            RegNo::Dp,
+            RegNo::Ir0,
+            RegNo::Ir1,
+            RegNo::Bk,
+            RegNo::Sp,
+            RegNo::St,
+            RegNo::Die,
+            RegNo::Iie,
+            RegNo::Iif,
+            RegNo::Rs,
+            RegNo::Re,
+            RegNo::Rc,
+            RegNo::R5,
+            RegNo::R10,
         ];
         for (i, reg) in all.into_iter().enumerate() {
             let v = 0xDEAD_0000 ^ (i as u32 * 0x0101_0101);

@@ -82,12 +82,20 @@ pub trait Scalar:
     /// The smaller of two values (a CMPF and a conditional load).
     #[inline]
     fn min(self, other: Self) -> Self {
-        if other < self { other } else { self }
+        if other < self {
+            other
+        } else {
+            self
+        }
     }
     /// The larger of two values.
     #[inline]
     fn max(self, other: Self) -> Self {
-        if other > self { other } else { self }
+        if other > self {
+            other
+        } else {
+            self
+        }
     }
 }
 
@@ -117,7 +125,11 @@ impl Scalar for f64 {
     }
     #[inline]
     fn sqrt(self) -> Self {
-        if self > 0.0 { sqrt_f64(self) } else { 0.0 }
+        if self > 0.0 {
+            sqrt_f64(self)
+        } else {
+            0.0
+        }
     }
     #[inline]
     fn recip(self) -> Self {
@@ -159,7 +171,11 @@ impl Scalar for f32 {
     }
     #[inline]
     fn sqrt(self) -> Self {
-        if self > 0.0 { sqrt_f64(self as f64) as f32 } else { 0.0 }
+        if self > 0.0 {
+            sqrt_f64(self as f64) as f32
+        } else {
+            0.0
+        }
     }
     #[inline]
     fn recip(self) -> Self {
@@ -182,7 +198,11 @@ fn libm_floor(x: f64) -> f64 {
         return x; // |x| ≥ 2^52 (already integral), infinite or NaN
     }
     let t = x as i64 as f64;
-    if t > x { t - 1.0 } else { t }
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
 }
 
 /// Correctly rounded square root of a positive `f64` without `std`.
@@ -220,7 +240,10 @@ fn sqrt_f64_exact(x: f64) -> f64 {
         let shift = m.leading_zeros() - 11;
         (m << shift, -1074 - shift as i64)
     } else {
-        ((bits & ((1 << 52) - 1)) | (1 << 52), ((bits >> 52) as i64) - 1075)
+        (
+            (bits & ((1 << 52) - 1)) | (1 << 52),
+            ((bits >> 52) as i64) - 1075,
+        )
     };
     // x = m · 2^e with m < 2^53. Make e even, then sqrt(x) = sqrt(m · 2^52) · 2^((e−52)/2).
     if e & 1 != 0 {

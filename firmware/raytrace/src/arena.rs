@@ -74,7 +74,12 @@ impl Arena {
         if lo <= hi && hi <= end && end <= u32::MAX - base {
             Arena { base, lo, hi, end }
         } else {
-            Arena { base, lo: 0, hi: 0, end: 0 }
+            Arena {
+                base,
+                lo: 0,
+                hi: 0,
+                end: 0,
+            }
         }
     }
 

@@ -31,7 +31,11 @@ fn setup(remote_near: bool) -> (Flat, Scene, Vec<Hierarchy>, Hierarchy) {
     // The remote space's volume: around the near sphere, or (for the other case) far
     // behind everything.
     let z = if remote_near { 3.0 } else { -30.0 };
-    let e = [[F40::from_f64(-1.5), F40::from_f64(1.5)], [F40::from_f64(-1.5), F40::from_f64(1.5)], [F40::from_f64(z - 1.5), F40::from_f64(z + 1.5)]];
+    let e = [
+        [F40::from_f64(-1.5), F40::from_f64(1.5)],
+        [F40::from_f64(-1.5), F40::from_f64(1.5)],
+        [F40::from_f64(z - 1.5), F40::from_f64(z + 1.5)],
+    ];
     let mut stubs = Arena::new(remote.base() + remote.size(), 256);
     let placeholder = store_remote::<F40, _>(&mut m, &mut stubs, 7, 2, &e).unwrap();
     (m, scene, vec![h_local, placeholder], h_remote)

@@ -474,9 +474,7 @@ pub fn frame_scenes(cfg: &Config) -> Vec<Scene> {
             let mut motion = RandomMotion::<F40>::new(*seed, <F40 as Scalar>::from_f64(*speed));
             let mut centers: Vec<[F40; 3]> = movers[..n]
                 .iter()
-                .map(|(_, c)| {
-                    [c.x, c.y, c.z].map(|v| stored(<F40 as Scalar>::from_f64(v)))
-                })
+                .map(|(_, c)| [c.x, c.y, c.z].map(|v| stored(<F40 as Scalar>::from_f64(v))))
                 .collect();
             for _ in 1..cfg.frames {
                 motion.advance(&mut centers);

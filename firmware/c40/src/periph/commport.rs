@@ -116,6 +116,9 @@ mod tests {
             assert_eq!(f & 0x8 != 0, w == 8);
         }
         // HEL-HYDRA tests CPCR & 0x100 for "output FIFO full".
-        assert_eq!(cpcr::encode_level(8) << cpcr::OUTPUT_LEVEL_SHIFT & 0x100, 0x100);
+        assert_eq!(
+            cpcr::encode_level(8) << cpcr::OUTPUT_LEVEL_SHIFT & 0x100,
+            0x100
+        );
     }
 }

@@ -27,7 +27,11 @@ pub enum TimerReg {
 
 /// Address of timer `n`'s control register.
 pub const fn control(n: u8) -> Addr {
-    if n == 0 { TIMER0 } else { TIMER1 }
+    if n == 0 {
+        TIMER0
+    } else {
+        TIMER1
+    }
 }
 /// Address of timer `n`'s counter register.
 pub const fn counter(n: u8) -> Addr {
@@ -89,8 +93,14 @@ mod tests {
 
     #[test]
     fn addresses_match_facts() {
-        assert_eq!((control(0), counter(0), period(0)), (0x100020, 0x100024, 0x100028));
-        assert_eq!((control(1), counter(1), period(1)), (0x100030, 0x100034, 0x100038));
+        assert_eq!(
+            (control(0), counter(0), period(0)),
+            (0x100020, 0x100024, 0x100028)
+        );
+        assert_eq!(
+            (control(1), counter(1), period(1)),
+            (0x100030, 0x100034, 0x100038)
+        );
         assert_eq!(decode(0x100034), Some((1, TimerReg::Counter)));
         assert_eq!(decode(0x100021), None);
     }
