@@ -541,17 +541,7 @@ impl Machine for FunctionalMachine<'_> {
         }
     }
     fn install_handler(&mut self, vector: u32, handler: Handler<Self>) {
-        let idx = match self
-            .handlers
-            .iter()
-            .position(|&h| h as usize == handler as usize)
-        {
-            Some(i) => i,
-            None => {
-                self.handlers.push(handler);
-                self.handlers.len() - 1
-            }
-        };
+        let idx = crate::node::handler_slot(&mut self.handlers, handler);
         let code_addr = self.core.code_base.wrapping_add(idx as u32);
         let ivtp = self.core.regs.ivtp;
         self.write(ivtp.wrapping_add(vector), code_addr);

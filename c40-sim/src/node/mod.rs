@@ -161,3 +161,22 @@ pub(crate) fn enabled_sources(iie: c40::regs::Iie, iif: Iif) -> Vec<Interrupt> {
     }
     v
 }
+
+/// The index of `handler` in a node's handler table, adding it if new: the "code
+/// address" a vector holds is the code base plus this index (both backends install
+/// handlers this way, so one firmware's vector table reads the same on each).
+pub(crate) fn handler_slot<M>(
+    handlers: &mut Vec<c40::machine::Handler<M>>,
+    handler: c40::machine::Handler<M>,
+) -> usize {
+    match handlers
+        .iter()
+        .position(|&h| h as usize == handler as usize)
+    {
+        Some(i) => i,
+        None => {
+            handlers.push(handler);
+            handlers.len() - 1
+        }
+    }
+}
