@@ -227,8 +227,9 @@ fn needs(
 fn balls_4_under_the_equal_and_the_balanced_split() {
     // SPD balls at size factor 4 (7,381 spheres and a polygon): the thesis's equal split
     // piles the sphereflake's middle onto few workers; the balanced split evens the
-    // counts. Whether the result fits is printed (and asserted for the PPDS: it does not,
-    // docs/raytrace-firmware.md gives the figures).
+    // counts. Whether the result fits is printed (and asserted for the PPDS: the
+    // balanced split fits, the equal one does not; docs/raytrace-firmware.md gives the
+    // figures).
     let scene = ppds_host::spd::balls(4).unwrap();
     for workers in [3u32, 8, 26] {
         let topo = run::topology_for_workers(workers).unwrap();
@@ -279,9 +280,15 @@ fn balls_4_under_the_equal_and_the_balanced_split() {
                 chosen.cuts.is_some(),
                 "the equal split cannot fit: balanced is chosen"
             );
+            // Since sphere records keep no extents (8 words, not 14) the balanced split
+            // fits every worker; the equal one still does not (docs/raytrace-firmware.md).
             assert!(
-                !b.iter().all(|x| x.4),
-                "balls-4 fits the PPDS after all: update the docs"
+                b.iter().all(|x| x.4),
+                "balls-4's balanced split no longer fits the PPDS: update the docs"
+            );
+            assert!(
+                !a.iter().all(|x| x.4),
+                "balls-4's equal split fits the PPDS"
             );
         }
     }

@@ -87,16 +87,10 @@ pub fn project<S: Scalar, M: Machine>(m: &mut M, v: &View<S>, e: &[[S; 2]; 3]) -
     ])
 }
 
-/// The slab extents of the record at `addr`.
+/// The slab extents of the record at `addr` (a sphere's computed from its centre,
+/// `ppds_raytrace::layout::sphere`).
 pub(crate) fn extents<S: Scalar, M: Machine>(m: &mut M, addr: Addr) -> [[S; 2]; 3] {
-    let w = S::WORDS as u32;
-    let mut e = [[S::zero(); 2]; 3];
-    for (axis, pair) in e.iter_mut().enumerate() {
-        for (hi, v) in pair.iter_mut().enumerate() {
-            *v = m.load(addr + obj::extent(w, axis as u32, hi as u32));
-        }
-    }
-    e
+    ppds_raytrace::layout::slabs(m, addr)
 }
 
 /// The object list: its top (entries below it, in address order downwards) and count.

@@ -189,20 +189,20 @@ fn build_with<S: Scalar, M: Machine>(
 
 /// `FindAxis(first, last)` with MTV's compare-min/store-max quirk (module docs).
 fn find_axis<S: Scalar, M: Machine>(m: &mut M, b: &Build, first: u32, last: u32) -> u32 {
-    let w = layout::w::<S>();
     let mut mins = [S::from_f64(MAX); NSLABS];
     let mut maxs = [S::from_f64(-MAX); NSLABS];
     for i in first..last {
         m.charge(Overhead::RtFindAxisObject);
         let addr = m.read(at(b.prims, i));
+        let radius = layout::slab_source::<S, M>(m, addr);
         for j in 0..NSLABS {
-            let lo: S = m.load(at(addr, obj::extent(w, j as u32, 0)));
+            let [lo, hi] = layout::slab(m, addr, radius, j as u32);
             if lo < mins[j] {
                 mins[j] = lo;
             }
             // The quirk: compare the minimum, store the maximum.
             if lo > maxs[j] {
-                maxs[j] = m.load(at(addr, obj::extent(w, j as u32, 1)));
+                maxs[j] = hi;
             }
         }
     }
@@ -222,11 +222,16 @@ fn find_axis<S: Scalar, M: Machine>(m: &mut M, b: &Build, first: u32, last: u32)
 /// The sort key of an entry: `o_dmin + o_dmax` on `axis` (MTV `compslabs`), ties by id.
 fn key_less<S: Scalar, M: Machine>(m: &mut M, axis: u32, a: Addr, b: Addr) -> bool {
     m.charge(Overhead::RtSortCompare);
-    let w = layout::w::<S>();
-    let ka =
-        m.load::<S>(at(a, obj::extent(w, axis, 0))) + m.load::<S>(at(a, obj::extent(w, axis, 1)));
-    let kb =
-        m.load::<S>(at(b, obj::extent(w, axis, 0))) + m.load::<S>(at(b, obj::extent(w, axis, 1)));
+    let ka = {
+        let r = layout::slab_source::<S, M>(m, a);
+        let [lo, hi] = layout::slab(m, a, r, axis);
+        lo + hi
+    };
+    let kb = {
+        let r = layout::slab_source::<S, M>(m, b);
+        let [lo, hi] = layout::slab(m, b, r, axis);
+        lo + hi
+    };
     match ka.partial_cmp(&kb) {
         Some(Ordering::Less) => true,
         Some(Ordering::Greater) => false,
@@ -288,9 +293,9 @@ fn make_composite<S: Scalar, M: Machine>(
         let child = m.read(at(b.prims, first + i));
         m.write(at(cp, composite::child(w, i)), child.wrapping_sub(b.base));
         min_id = min_id.min(m.read(at(child, obj::ID)));
+        let radius = layout::slab_source::<S, M>(m, child);
         for (axis, e) in ext.iter_mut().enumerate() {
-            let lo: S = m.load(at(child, obj::extent(w, axis as u32, 0)));
-            let hi: S = m.load(at(child, obj::extent(w, axis as u32, 1)));
+            let [lo, hi] = layout::slab(m, child, radius, axis as u32);
             if lo < e[0] {
                 e[0] = lo;
             }
@@ -426,15 +431,13 @@ pub fn check<S: Scalar, M: Machine>(
             });
         }
         let child = h.base.wrapping_add(off);
+        let radius = layout::slab_source::<S, M>(m, child);
         for axis in 0..NSLABS as u32 {
             let (plo, phi): (S, S) = (
                 m.load(at(parent, obj::extent(w, axis, 0))),
                 m.load(at(parent, obj::extent(w, axis, 1))),
             );
-            let (clo, chi): (S, S) = (
-                m.load(at(child, obj::extent(w, axis, 0))),
-                m.load(at(child, obj::extent(w, axis, 1))),
-            );
+            let [clo, chi] = layout::slab(m, child, radius, axis);
             if clo < plo || chi > phi {
                 return Err(Error::BadRecord {
                     addr: child,

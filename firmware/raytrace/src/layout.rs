@@ -70,6 +70,11 @@ impl Kind {
 /// 3            slab extents: min x, max x, min y, max y, min z, max z (6 scalars)
 /// 3 + 6w       the kind's data (below)
 /// ```
+///
+/// A sphere is the exception: it keeps no extents, its data starts at word 3 and its
+/// slabs are computed from centre and radius when read ([`slab`]). Spheres are most of
+/// a large scene (SPD balls), and six stored words of their fourteen decide whether
+/// balls-4 fits the PPDS's workers (issue 5, `docs/raytrace-firmware.md`).
 pub mod obj {
     /// The kind word.
     pub const KIND: u32 = 0;
@@ -91,24 +96,65 @@ pub mod obj {
     }
 }
 
-/// Offsets inside a sphere's data (after the header): centre, radius, radius².
+/// Offsets inside a sphere record: kind, id and surface, then centre, radius and
+/// radius², with no slab extents (MTV stores `o_dmin`/`o_dmax` for every object; here a
+/// sphere's are `centre ± radius`, widened, computed on reading by [`slab`]).
 pub mod sphere {
-    /// Centre (3 scalars).
-    pub const fn center(w: u32) -> u32 {
-        super::obj::header(w)
+    /// Centre (3 scalars), right after the id and surface words.
+    pub const fn center(_w: u32) -> u32 {
+        super::obj::EXTENTS
     }
     /// Radius.
     pub const fn radius(w: u32) -> u32 {
-        super::obj::header(w) + 3 * w
+        super::obj::EXTENTS + 3 * w
     }
     /// Radius squared (MTV's `sph_radius2`, precomputed).
     pub const fn radius2(w: u32) -> u32 {
-        super::obj::header(w) + 4 * w
+        super::obj::EXTENTS + 4 * w
     }
     /// Words of a sphere record.
     pub const fn words(w: u32) -> u32 {
-        super::obj::header(w) + 5 * w
+        super::obj::EXTENTS + 5 * w
     }
+}
+
+/// What reading a record's slabs needs to know first: a sphere's radius (its slabs are
+/// computed, [`sphere`]), or nothing (the extents are stored). One word read for the
+/// kind, and for a sphere one scalar load, as C code holding `r` in a register would.
+pub fn slab_source<S: Scalar, M: Machine>(m: &mut M, addr: Addr) -> Option<S> {
+    let w = w::<S>();
+    if m.read(at(addr, obj::KIND)) == Kind::Sphere as u32 {
+        Some(m.load(at(addr, sphere::radius(w))))
+    } else {
+        None
+    }
+}
+
+/// The `[min, max]` of slab `axis` of the record at `addr`: loaded from its extents, or
+/// for a sphere (`radius` from [`slab_source`]) computed from its centre exactly as
+/// [`store_sphere`](crate::objects::store_sphere) used to store them.
+pub fn slab<S: Scalar, M: Machine>(m: &mut M, addr: Addr, radius: Option<S>, axis: u32) -> [S; 2] {
+    let w = w::<S>();
+    match radius {
+        Some(r) => {
+            let c: S = m.load(at(addr, sphere::center(w) + axis * w));
+            crate::objects::sphere_slab(c, r)
+        }
+        None => [
+            m.load(at(addr, obj::extent(w, axis, 0))),
+            m.load(at(addr, obj::extent(w, axis, 1))),
+        ],
+    }
+}
+
+/// All three slabs of the record at `addr` (see [`slab`]).
+pub fn slabs<S: Scalar, M: Machine>(m: &mut M, addr: Addr) -> [[S; 2]; NSLABS] {
+    let r = slab_source::<S, M>(m, addr);
+    [
+        slab(m, addr, r, 0),
+        slab(m, addr, r, 1),
+        slab(m, addr, r, 2),
+    ]
 }
 
 /// Offsets inside a cone's data: base centre, unit axis, length, base radius, slope.
@@ -395,13 +441,7 @@ pub struct ObjectHeader<S> {
 impl<S: Scalar> ObjectHeader<S> {
     /// Loads the header of the record at `addr`.
     pub fn load<M: Machine>(m: &mut M, addr: Addr) -> Self {
-        let w = w::<S>();
-        let mut extents = [[S::zero(); 2]; NSLABS];
-        for (axis, e) in extents.iter_mut().enumerate() {
-            for (hi, v) in e.iter_mut().enumerate() {
-                *v = m.load(at(addr, obj::extent(w, axis as u32, hi as u32)));
-            }
-        }
+        let extents = slabs(m, addr);
         ObjectHeader {
             kind: m.read(at(addr, obj::KIND)),
             id: m.read(at(addr, obj::ID)),
@@ -410,12 +450,15 @@ impl<S: Scalar> ObjectHeader<S> {
         }
     }
 
-    /// Stores the header at `addr`.
+    /// Stores the header at `addr` (a sphere's extents are not stored: [`sphere`]).
     pub fn store<M: Machine>(&self, m: &mut M, addr: Addr) {
         let w = w::<S>();
         m.write(at(addr, obj::KIND), self.kind);
         m.write(at(addr, obj::ID), self.id);
         m.write(at(addr, obj::SURFACE), self.surface);
+        if self.kind == Kind::Sphere as u32 {
+            return;
+        }
         for (axis, e) in self.extents.iter().enumerate() {
             for (hi, v) in e.iter().enumerate() {
                 m.store(at(addr, obj::extent(w, axis as u32, hi as u32)), *v);

@@ -14,6 +14,10 @@
 //! maximum can come out one unit in the last place *inside* the object, and a box that
 //! cuts its object would lose hits at grazing angles. Widening only makes boxes larger:
 //! it changes how many slab tests pass, never which object is nearest.
+//!
+//! A sphere's extents are not stored: [`sphere_slab`] computes them from the stored
+//! centre and radius whenever they are read (`layout::slab`), eight words a sphere
+//! instead of fourteen.
 
 use crate::arena::Arena;
 use crate::error::Error;
@@ -105,6 +109,25 @@ fn check_id(id: u32) -> Result<(), Error> {
 type Extents<S> = [[S; 2]; 3];
 
 fn widen<S: Scalar>(e: &mut Extents<S>) {
+    widen_axes(e);
+}
+
+/// A sphere's slab on one axis, `[c − r, c + r]` widened as every extent is
+/// ([`widen`]), then rounded to the stored single format: the words a record with
+/// stored extents had (STF truncation), so that a composite's stored union still
+/// contains its spheres word for word and the traversal's keys are unchanged. The
+/// arithmetic is charged as the C40 computes it; the rounding is not (a `float`
+/// variable the compiler keeps in a register).
+pub fn sphere_slab<S: Scalar>(c: S, r: S) -> [S; 2] {
+    let mut e = [[c - r, c + r]];
+    widen_axes(&mut e);
+    [
+        S::from_words(e[0][0].to_words()),
+        S::from_words(e[0][1].to_words()),
+    ]
+}
+
+fn widen_axes<S: Scalar>(e: &mut [[S; 2]]) {
     let pad = S::from_f64(EXTENT_PAD);
     let rel = S::from_f64(EXTENT_PAD_REL);
     for axis in e.iter_mut() {
@@ -151,13 +174,10 @@ pub fn store_sphere<S: Scalar, M: Machine>(
     let w = layout::w::<S>();
     let addr = arena.alloc(layout::sphere::words(w))?;
     m.charge(Overhead::RtMakeObject);
-    let mut e = [[S::zero(); 2]; 3];
-    for (axis, ext) in e.iter_mut().enumerate() {
-        let c = center.axis(axis);
-        *ext = [c - radius, c + radius];
-    }
-    widen(&mut e);
-    store_header(m, addr, Kind::Sphere, id, surface, &e);
+    // No extents: a sphere's slabs are computed when read (`layout::sphere`).
+    m.write(at(addr, obj::KIND), Kind::Sphere as u32);
+    m.write(at(addr, obj::ID), id);
+    m.write(at(addr, obj::SURFACE), surface);
     SphereData {
         center,
         radius,
@@ -168,8 +188,8 @@ pub fn store_sphere<S: Scalar, M: Machine>(
 }
 
 /// Moves the sphere whose record is at `addr` to `center`, its radius unchanged: the
-/// centre and the slab extents are rewritten in place exactly as [`store_sphere`]
-/// computes them, so the record is the one `store_sphere` would make at `center`
+/// centre is rewritten in place (its slabs are computed from it), so the record is the
+/// one [`store_sphere`] would make at `center`
 /// (for the animation: objects move between frames, thesis §4.5).
 pub fn move_sphere<S: Scalar, M: Machine>(
     m: &mut M,
@@ -185,19 +205,8 @@ pub fn move_sphere<S: Scalar, M: Machine>(
         });
     }
     m.charge(Overhead::RtMakeObject);
+    // Only the centre changes: the slabs follow it (`layout::sphere`).
     let mut data = SphereData::<S>::load(m, addr);
-    let radius = data.radius;
-    let mut e = [[S::zero(); 2]; 3];
-    for (axis, ext) in e.iter_mut().enumerate() {
-        let c = center.axis(axis);
-        *ext = [c - radius, c + radius];
-    }
-    widen(&mut e);
-    let w = layout::w::<S>();
-    for (axis, ext) in e.iter().enumerate() {
-        m.store(at(addr, obj::extent(w, axis as u32, 0)), ext[0]);
-        m.store(at(addr, obj::extent(w, axis as u32, 1)), ext[1]);
-    }
     data.center = center;
     data.store(m, addr);
     Ok(())

@@ -300,15 +300,14 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         den: &[S; NSLABS],
         maxdist: S,
     ) -> Result<(), Error> {
-        let w = layout::w::<S>();
         self.stats.slab_tests += 1;
         m.charge(Overhead::RtSlabTest);
         let mut dmin = S::from_f64(-MAX);
         let mut dmax = maxdist;
+        let radius = layout::slab_source::<S, M>(m, item.addr);
         for i in 0..NSLABS {
             m.charge(Overhead::RtSlabAxis);
-            let lo: S = m.load(at(item.addr, obj::extent(w, i as u32, 0)));
-            let hi: S = m.load(at(item.addr, obj::extent(w, i as u32, 1)));
+            let [lo, hi] = layout::slab(m, item.addr, radius, i as u32);
             let mut tmin = (lo - num[i]) * den[i];
             let mut tmax = (hi - num[i]) * den[i];
             if tmin > tmax {

@@ -271,7 +271,7 @@ fn bad_input_is_an_error_not_a_panic() {
     // Out of memory carries the figures.
     let mut tiny = Arena::new(m.base, 5);
     match store_sphere(&mut m, &mut tiny, 1, 0, z, F40::ONE) {
-        Err(Error::OutOfMemory(e)) => assert_eq!((e.needed, e.available), (14, 5)),
+        Err(Error::OutOfMemory(e)) => assert_eq!((e.needed, e.available), (8, 5)),
         other => panic!("{other:?}"),
     }
     addrs.truncate(0);
@@ -281,8 +281,8 @@ fn bad_input_is_an_error_not_a_panic() {
 fn layout_sizes() {
     // Word counts of the records for the three scalar widths (docs/raytrace-firmware.md).
     assert_eq!(layout::obj::header(1), 9);
-    assert_eq!(layout::sphere::words(1), 14);
-    assert_eq!(layout::sphere::words(2), 25);
+    assert_eq!(layout::sphere::words(1), 8);
+    assert_eq!(layout::sphere::words(2), 13);
     assert_eq!(layout::cone::words(1), 18);
     assert_eq!(layout::polygon::words(1, 4), 9 + 4 + 2 + 8);
     assert_eq!(layout::patch::words(1), 31);
