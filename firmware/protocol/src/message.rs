@@ -218,6 +218,14 @@ message_types! {
     NetMap = 0x407, "NETMAP";
     /// Node → node: synchronisation after object transfers (`FLASH`).
     Flash = 0x408, "FLASH";
+    /// Node → node: request one *page* of the receiver's hierarchy (the page-granular
+    /// virtual memory, `docs/raytrace-firmware.md`; after Priol and Badouel's "next
+    /// region of memory required", thesis §4.3.3): payload the requester and the
+    /// arena offset of the composite the page starts at (`0xFFFF_FFFF`: the root).
+    ReqPage = 0x409, "REQPAGE";
+    /// Node → node: a page, streamed like OBJR: each packet's payload is the owner, the
+    /// page's root offset, the page's words `n`, the packet's offset, then the words.
+    Page = 0x40A, "PAGE";
 
     // ---- link level (one hop, never forwarded; docs/protocol.md, "Routing") ----
     /// Node → neighbour: a landing buffer of the receiver's is free again (one credit of

@@ -95,4 +95,10 @@ pub mod note {
     pub const NETS_SENT: u32 = 17;
     /// Worker: its update for the frame is done and GO is sent (value: frame number).
     pub const SCENE_READY: u32 = 18;
+
+    // ---- the page-granular virtual memory (docs/raytrace-firmware.md) ----
+    /// Worker: it asked another worker for a page (REQPAGE; value: owner node).
+    pub const PAGE_REQUEST: u32 = 19;
+    /// Worker: a page arrived (value: words).
+    pub const PAGE_IN: u32 = 20;
 }

@@ -81,6 +81,26 @@ pub enum Error {
         /// Entries it holds.
         capacity: u32,
     },
+    /// A page request ([`crate::pager`]) names no composite of the owner's hierarchy:
+    /// the offset is outside the permanent memory, or the record there is not a
+    /// composite, or one of its records is malformed.
+    BadPageRequest {
+        /// The offset asked for (from the owner's arena base).
+        offset: u32,
+        /// What was wrong.
+        what: &'static str,
+    },
+    /// The page budget cannot hold the composite at `offset` with its children (the
+    /// smallest page there is); the PC side checks the budget against the scene's
+    /// largest record before the run.
+    PageTooSmall {
+        /// The composite's offset.
+        offset: u32,
+        /// Words its smallest page needs.
+        needed: u32,
+        /// The budget.
+        budget: u32,
+    },
 }
 
 impl From<ArenaError> for Error {
@@ -126,6 +146,17 @@ impl fmt::Display for Error {
             Error::QueueFull { capacity } => {
                 write!(f, "priority queue full ({capacity} entries)")
             }
+            Error::BadPageRequest { offset, what } => {
+                write!(f, "page request for offset {offset:#x}: {what}")
+            }
+            Error::PageTooSmall {
+                offset,
+                needed,
+                budget,
+            } => write!(
+                f,
+                "the page at offset {offset:#x} needs {needed} words, more than the page budget of {budget}"
+            ),
         }
     }
 }

@@ -18,6 +18,7 @@
 //! | [`scene`] | the scene record: view, lights, surfaces, settings | `data.c`, `screen.c` |
 //! | [`objects`] | object records with their slab extents | `Make*` in `sphere.c` … `tri.c` |
 //! | [`bvh`] | the Kay–Kajiya hierarchy | `bound.c` |
+//! | [`pager`] | pages of a hierarchy for the page-granular virtual memory | — |
 //! | [`tracer`] | priority-queue search, shading, pixels, statistics | `intersec.c`, `pqueue.c`, `trace.c`, `shade.c` |
 //!
 //! A node's use, in short:
@@ -48,6 +49,7 @@ pub mod error;
 pub mod footprint;
 pub mod layout;
 pub mod objects;
+pub mod pager;
 mod pq;
 mod prim;
 pub mod scene;

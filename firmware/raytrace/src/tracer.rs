@@ -25,6 +25,7 @@ use crate::bvh::Hierarchy;
 use crate::error::Error;
 use crate::layout::{self, at, composite, obj, Kind, Surface, View, BUNCHING_FACTOR, NSLABS};
 use crate::objects::MAX;
+use crate::pager::{NoPager, Pager};
 use crate::pq::{Heap, Item};
 use crate::prim;
 use crate::scene::{Scene, Settings};
@@ -329,10 +330,13 @@ impl<'h, S: Scalar> Tracer<'h, S> {
     }
 
     /// One priority-queue search over `roots`: the nearest hit (ties to the lower id)
-    /// with `t < maxdist`, or with `any`, the first hit found with `t < maxdist`.
-    fn search<M: Machine>(
+    /// with `t < maxdist`, or with `any`, the first hit found with `t < maxdist`. A
+    /// stand-in for a remote space or page ([`Kind::Remote`]) goes to `pager`, and the
+    /// search follows the hierarchy it answers with (`crate::pager`).
+    fn search<M: Machine, P: Pager<M>>(
         &mut self,
         m: &mut M,
+        pager: &mut P,
         roots: &[Hierarchy],
         ray: &Ray<S>,
         maxdist: S,
@@ -360,18 +364,31 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         }
         let eps = self.settings.epsilon;
         let mut best: Option<Hit<S>> = None;
-        while let Some((key, item)) = self.heap.pop(m) {
+        while let Some((key, mut item)) = self.heap.pop(m) {
             if let Some(b) = &best {
                 if key > b.t {
                     break;
                 }
             }
-            let kind = m.read(at(item.addr, obj::KIND));
+            let mut kind = m.read(at(item.addr, obj::KIND));
             if kind == Kind::Remote as u32 {
-                // A remote space reached before any nearer hit: its objects may matter.
-                let space = m.read(at(item.addr, obj::ID));
-                let owner = m.read(at(item.addr, obj::SURFACE));
-                return Err(Error::NeedSpace { space, owner });
+                // A remote space (or page) reached before any nearer hit: its objects
+                // may matter. The whole-memory pager stops the search (NeedSpace); the
+                // page pager gives the page, whose root is taken as popped with this
+                // key (the stand-in has the extents of the composite it stands for).
+                let page = pager.page(m, item.addr)?;
+                item = Item {
+                    addr: page.root_addr(),
+                    base: page.base,
+                };
+                kind = m.read(at(item.addr, obj::KIND));
+                if kind == Kind::Remote as u32 {
+                    return Err(Error::BadRecord {
+                        addr: item.addr,
+                        word: kind,
+                        what: "a page's root is a stand-in",
+                    });
+                }
             }
             if kind == Kind::Composite as u32 {
                 self.stats.bv_visits += 1;
@@ -446,18 +463,27 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         m: &mut M,
         ray: &Ray<S>,
     ) -> Result<Option<Hit<S>>, Error> {
+        self.nearest_paged(m, &mut NoPager, ray)
+    }
+
+    fn nearest_paged<M: Machine, P: Pager<M>>(
+        &mut self,
+        m: &mut M,
+        pager: &mut P,
+        ray: &Ray<S>,
+    ) -> Result<Option<Hit<S>>, Error> {
         let all = self.hierarchies;
         let max = S::from_f64(MAX);
         match self.opts.search {
-            Search::Nearest => self.search(m, all, ray, max, false),
+            Search::Nearest => self.search(m, pager, all, ray, max, false),
             Search::LocalFirst => {
                 let (local, remote) = all.split_at(all.len().min(1));
-                let hit = self.search(m, local, ray, max, false)?;
+                let hit = self.search(m, pager, local, ray, max, false)?;
                 if hit.is_some() || remote.is_empty() {
                     return Ok(hit);
                 }
                 self.stats.remote_searches += 1;
-                self.search(m, remote, ray, max, false)
+                self.search(m, pager, remote, ray, max, false)
             }
         }
     }
@@ -470,17 +496,28 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         ray: &Ray<S>,
         dist: S,
     ) -> Result<Option<Hit<S>>, Error> {
+        self.occluded_paged(m, &mut NoPager, ray, dist)
+    }
+
+    fn occluded_paged<M: Machine, P: Pager<M>>(
+        &mut self,
+        m: &mut M,
+        pager: &mut P,
+        ray: &Ray<S>,
+        dist: S,
+    ) -> Result<Option<Hit<S>>, Error> {
         let all = self.hierarchies;
-        self.search(m, all, ray, dist, true)
+        self.search(m, pager, all, ray, dist, true)
     }
 
     /// The shadow test for light `light` at recursion `level`, with MTV's shadow cache
     /// (`shade.c`): the object that blocked this light at this level last time is tested
     /// first; otherwise the full search, whose blocker (or none) is cached. Returns the
     /// blocker's object id and record address.
-    fn shadow<M: Machine>(
+    fn shadow<M: Machine, P: Pager<M>>(
         &mut self,
         m: &mut M,
+        pager: &mut P,
         light: u32,
         level: u32,
         ray: &Ray<S>,
@@ -510,7 +547,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
             }
         }
         m.charge(Overhead::RtShadowSearch);
-        let found = self.occluded(m, ray, dist)?;
+        let found = self.occluded_paged(m, pager, ray, dist)?;
         if cache {
             m.write(slot, found.map_or(0, |h| h.addr));
         }
@@ -527,15 +564,16 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         level: u32,
         weight: S,
     ) -> Result<(Vec3<S>, Option<u32>), Error> {
-        let (c, hit) = self.trace_hit(m, obs, ray, level, weight)?;
+        let (c, hit) = self.trace_hit(m, obs, &mut NoPager, ray, level, weight)?;
         Ok((c, hit.map(|(id, _)| id)))
     }
 
     /// [`Tracer::trace_ray`], with the object hit as its id and record address.
-    fn trace_hit<M: Machine, O: Observer<S>>(
+    fn trace_hit<M: Machine, O: Observer<S>, P: Pager<M>>(
         &mut self,
         m: &mut M,
         obs: &mut O,
+        pager: &mut P,
         ray: &Ray<S>,
         level: u32,
         weight: S,
@@ -548,7 +586,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         }
         self.stats.rays += 1;
         m.charge(Overhead::RtTrace);
-        let Some(hit) = self.nearest(m, ray)? else {
+        let Some(hit) = self.nearest_paged(m, pager, ray)? else {
             return Ok((self.settings.background, None));
         };
         obs.hit(level, hit.id);
@@ -588,7 +626,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
                 continue;
             }
             let shadow_ray = Ray { origin: p, dir: l };
-            if let Some((blocker, addr)) = self.shadow(m, li, level, &shadow_ray, dist)? {
+            if let Some((blocker, addr)) = self.shadow(m, pager, li, level, &shadow_ray, dist)? {
                 obs.shadowed_at(hit.id, li, blocker, addr);
                 continue;
             }
@@ -606,7 +644,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
             self.stats.reflected_rays += 1;
             m.charge(Overhead::RtSecondary);
             let refl = Ray { origin: p, dir: r };
-            let (c, source) = self.trace_hit(m, obs, &refl, level + 1, wr)?;
+            let (c, source) = self.trace_hit(m, obs, pager, &refl, level + 1, wr)?;
             if let Some((source, addr)) = source {
                 obs.reached_at(hit.id, source, addr, Path::Reflection, wr);
             }
@@ -624,7 +662,7 @@ impl<'h, S: Scalar> Tracer<'h, S> {
                 m.charge(Overhead::RtSecondary);
                 let dir = d * eta + n * (eta * c1 - c2sq.sqrt());
                 let refr = Ray { origin: p, dir };
-                let (c, source) = self.trace_hit(m, obs, &refr, level + 1, wt)?;
+                let (c, source) = self.trace_hit(m, obs, pager, &refr, level + 1, wt)?;
                 if let Some((source, addr)) = source {
                     obs.reached_at(hit.id, source, addr, Path::Refraction, wt);
                 }
@@ -642,8 +680,21 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         x: u32,
         y: u32,
     ) -> Result<Vec3<S>, Error> {
+        self.trace_pixel_paged(m, obs, &mut NoPager, x, y)
+    }
+
+    /// [`Tracer::trace_pixel`] with `pager` answering for the stand-ins the searches pop
+    /// (the page-granular virtual memory, `crate::pager`).
+    pub fn trace_pixel_paged<M: Machine, O: Observer<S>, P: Pager<M>>(
+        &mut self,
+        m: &mut M,
+        obs: &mut O,
+        pager: &mut P,
+        x: u32,
+        y: u32,
+    ) -> Result<Vec3<S>, Error> {
         let ray = self.primary_ray(x, y);
-        Ok(self.trace_hit(m, obs, &ray, 0, S::one())?.0)
+        Ok(self.trace_hit(m, obs, pager, &ray, 0, S::one())?.0)
     }
 
     /// Traces the pixels of `block`, row by row, and writes one word per pixel from

@@ -1,0 +1,305 @@
+//! The page-granular virtual memory: a remote node's hierarchy fetched a *page* at a
+//! time, next to the thesis's whole-memory transfers (`docs/raytrace-firmware.md`,
+//! "Virtual memory").
+//!
+//! The thesis's virtual memory (§4.4.2) sends "the entire permanent memory of the remote
+//! node" on a request and empties the cache when it is full; it cannot work once one
+//! remote memory is larger than the cache. Its related work had the finer grains: Priol
+//! and Badouel request "the next region of memory required", Green, Paddon and Lewis
+//! single objects into an LRU cache (thesis §4.3.3–4.3.4). Here the grain is the top of
+//! a subtree of the owner's hierarchy:
+//!
+//! * A **page** starts at a composite of the owner's hierarchy. Its records are taken
+//!   breadth-first up to a word budget: a composite is *expanded* (sent as itself, with
+//!   every child in the page) only when all its children fit; a composite that is not
+//!   expanded goes as a **stand-in** ([`stand_in`]): a [`Kind::Remote`] record with the
+//!   composite's extents, the owner, the composite's offset in the owner's arena, and a
+//!   *resident* pair (the local hierarchy of its page once fetched, base 0 while
+//!   absent). Primitives always go whole (the budget must hold a composite with four of
+//!   the largest records, [`min_budget`]).
+//! * **Links inside a page are page-relative offsets**, children below their parents as
+//!   the traversal checks: the page is laid out in reverse breadth-first order, so its
+//!   root is its last record.
+//! * The search ([`crate::tracer`]) asks a [`Pager`] when it pops a stand-in: the node
+//!   answers with the page's hierarchy (fetching it first if it is not resident), and the
+//!   search goes on from the page's root with the key the stand-in was popped with (the
+//!   stand-in's extents are the composite's, so that key is the one the composite would
+//!   have had). Records are copied word for word, so a ray meets the same `t`s and ids as
+//!   in the owner's memory: the nearest hit, and a pixel, do not depend on which pages
+//!   are cached.
+//!
+//! [`NoPager`] is the thesis's whole-memory virtual memory: a stand-in means "this
+//! space's memory is not here" ([`Error::NeedSpace`]), and the node fetches the whole
+//! memory and traces the pixel again.
+
+use crate::bvh::Hierarchy;
+use crate::error::Error;
+use crate::layout::{self, at, composite, obj, Kind, BUNCHING_FACTOR};
+use crate::objects::record_words;
+use c40::cost::Overhead;
+use c40::memmap::Addr;
+use c40::{Machine, Scalar};
+
+/// The offset a request gives for "the owner's root" (the top-level stand-in of a remote
+/// space knows the space's bounds, from its BV, but not where its root is).
+pub const ROOT: u32 = 0xFFFF_FFFF;
+
+/// The largest page budget, in words: it bounds the page builder's record table
+/// ([`MAX_PAGE_RECORDS`]).
+pub const MAX_PAGE_WORDS: u32 = 8192;
+
+/// Records a page can hold: [`MAX_PAGE_WORDS`] over the smallest record there is (a
+/// sphere, 8 words with single-word scalars).
+pub const MAX_PAGE_RECORDS: usize = (MAX_PAGE_WORDS / 8) as usize;
+
+/// A page stand-in: the common header (kind [`Kind::Remote`], id and surface words both
+/// the owner node, as in the top-level stand-ins of `store_remote`; the composite's
+/// extents), then three words.
+pub mod stand_in {
+    /// The offset, in the owner's arena, of the composite the stand-in is for.
+    pub const fn remote(w: u32) -> u32 {
+        super::obj::header(w)
+    }
+    /// The local base of the page once it is here (0: not resident).
+    pub const fn base(w: u32) -> u32 {
+        super::obj::header(w) + 1
+    }
+    /// The page's root offset from that base.
+    pub const fn root(w: u32) -> u32 {
+        super::obj::header(w) + 2
+    }
+    /// Words of a stand-in.
+    pub const fn words(w: u32) -> u32 {
+        super::obj::header(w) + 3
+    }
+}
+
+/// The smallest budget that holds a page of every composite: a composite with
+/// [`BUNCHING_FACTOR`] children, each the larger of a stand-in and `largest_record` (the
+/// scene's largest primitive record, [`crate::footprint::object_words`]).
+pub const fn min_budget(w: u32, largest_record: u32) -> u32 {
+    let child = if largest_record > stand_in::words(w) {
+        largest_record
+    } else {
+        stand_in::words(w)
+    };
+    composite::words(w, BUNCHING_FACTOR) + BUNCHING_FACTOR * child
+}
+
+/// Called by the search when it pops a [`Kind::Remote`] record.
+pub trait Pager<M: Machine> {
+    /// The hierarchy of what the stand-in at `stand_in` stands for, in memory now
+    /// (fetched first if need be), or an error: [`Error::NeedSpace`] when the pixel must
+    /// be traced again (the records the search holds are gone).
+    fn page(&mut self, m: &mut M, stand_in: Addr) -> Result<Hierarchy, Error>;
+}
+
+/// The thesis's whole-memory virtual memory: a stand-in is a space whose memory is not
+/// here; the node fetches all of it and traces the pixel again.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NoPager;
+
+impl<M: Machine> Pager<M> for NoPager {
+    #[inline(always)]
+    fn page(&mut self, m: &mut M, stand_in: Addr) -> Result<Hierarchy, Error> {
+        let space = m.read(at(stand_in, obj::ID));
+        let owner = m.read(at(stand_in, obj::SURFACE));
+        Err(Error::NeedSpace { space, owner })
+    }
+}
+
+/// A page built by [`build_page`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Page {
+    /// Its words.
+    pub words: u32,
+    /// Its root's offset from the page's first word.
+    pub root: u32,
+    /// Records in it.
+    pub records: u32,
+    /// Stand-ins among them.
+    pub stand_ins: u32,
+}
+
+/// How a record goes into a page.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum As {
+    /// A primitive, copied.
+    Record,
+    /// A composite, as a stand-in.
+    StandIn,
+    /// A composite with all its children in the page.
+    Expanded,
+}
+
+/// The page builder's table (host locals, as the traversal's heap: scratch that lives
+/// for one request and never leaves the node).
+struct Table {
+    off: [u32; MAX_PAGE_RECORDS],
+    words: [u32; MAX_PAGE_RECORDS],
+    first: [u32; MAX_PAGE_RECORDS],
+    how: [As; MAX_PAGE_RECORDS],
+    n: usize,
+}
+
+/// Builds the page of the hierarchy `own` (its permanent records in the `used` words
+/// from `own.base`) that starts at the composite at offset `offset` ([`ROOT`]: the
+/// root), within `budget` words, into the words from `out` (at least `budget` of them),
+/// with the stand-ins naming `owner`. Nothing here trusts the request or the records:
+/// an offset that is not a composite of the arena, or a malformed record, is an
+/// [`Error::BadPageRequest`]; a budget that cannot hold the composite with its children
+/// is [`Error::PageTooSmall`].
+#[allow(clippy::too_many_arguments)]
+pub fn build_page<S: Scalar, M: Machine>(
+    m: &mut M,
+    own: &Hierarchy,
+    used: u32,
+    offset: u32,
+    budget: u32,
+    owner: u32,
+    out: Addr,
+) -> Result<Page, Error> {
+    let w = layout::w::<S>();
+    m.charge(Overhead::Call);
+    let top = if offset == ROOT { own.root } else { offset };
+    let bad = |what| Error::BadPageRequest { offset: top, what };
+    if budget > MAX_PAGE_WORDS {
+        return Err(bad("page request: page budget larger than MAX_PAGE_WORDS"));
+    }
+    if top >= used || used - top < composite::words(w, 0) {
+        return Err(bad(
+            "page request: offset outside the owner's permanent memory",
+        ));
+    }
+    if m.read(at(own.base, top + obj::KIND)) != Kind::Composite as u32 {
+        return Err(bad("page request: the record there is not a composite"));
+    }
+    let mut t = Table {
+        off: [0; MAX_PAGE_RECORDS],
+        words: [0; MAX_PAGE_RECORDS],
+        first: [0; MAX_PAGE_RECORDS],
+        how: [As::StandIn; MAX_PAGE_RECORDS],
+        n: 1,
+    };
+    t.off[0] = top;
+    t.words[0] = 0;
+    let mut total = 0u32;
+    // Breadth-first: entry k's children are appended when k is expanded, so the table
+    // is in breadth-first order, the page's root first.
+    let mut k = 0;
+    while k < t.n {
+        m.charge(Overhead::LoopIteration);
+        if t.how[k] != As::StandIn {
+            k += 1;
+            continue;
+        }
+        let parent = t.off[k];
+        let addr = at(own.base, parent);
+        let count = m.read(at(addr, obj::COUNT));
+        if count > BUNCHING_FACTOR || used - parent < composite::words(w, count) {
+            return Err(bad("page request: composite with a bad child count"));
+        }
+        // The words the expansion adds: the composite itself instead of its stand-in,
+        // and its children (primitives whole, composites as stand-ins).
+        let mut add = composite::words(w, count);
+        let mut kids = [(0u32, 0u32, As::Record); BUNCHING_FACTOR as usize];
+        for (i, kid) in kids.iter_mut().enumerate().take(count as usize) {
+            m.charge(Overhead::LoopIteration);
+            let c = m.read(at(addr, composite::child(w, i as u32)));
+            if c >= parent {
+                return Err(bad("page request: child link not below its parent"));
+            }
+            let caddr = at(own.base, c);
+            let (words, how) = if m.read(at(caddr, obj::KIND)) == Kind::Composite as u32 {
+                (stand_in::words(w), As::StandIn)
+            } else {
+                let words = record_words::<S, M>(m, caddr)
+                    .map_err(|_| bad("page request: a child is not a record"))?;
+                (words, As::Record)
+            };
+            if words > used - c {
+                return Err(bad(
+                    "page request: a child record runs past the permanent memory",
+                ));
+            }
+            *kid = (c, words, how);
+            add = add.saturating_add(words);
+        }
+        let add = add.saturating_sub(t.words[k]);
+        if total.saturating_add(add) > budget || t.n + count as usize > MAX_PAGE_RECORDS {
+            if k == 0 {
+                return Err(Error::PageTooSmall {
+                    offset: top,
+                    needed: add,
+                    budget,
+                });
+            }
+            k += 1;
+            continue;
+        }
+        total += add;
+        t.how[k] = As::Expanded;
+        t.words[k] = composite::words(w, count);
+        t.first[k] = t.n as u32;
+        for &(c, words, how) in kids.iter().take(count as usize) {
+            let j = t.n;
+            t.off[j] = c;
+            t.words[j] = words;
+            t.how[j] = how;
+            t.n += 1;
+        }
+        k += 1;
+    }
+    // Reverse breadth-first layout: entry k at `pos[k]`, the last entry first, so every
+    // child (appended after its parent) lies below it.
+    let mut pos = [0u32; MAX_PAGE_RECORDS];
+    let mut p = 0u32;
+    for j in (0..t.n).rev() {
+        pos[j] = p;
+        p += t.words[j];
+    }
+    let mut stand_ins = 0;
+    for j in 0..t.n {
+        m.charge(Overhead::LoopIteration);
+        let src = at(own.base, t.off[j]);
+        let dst = at(out, pos[j]);
+        match t.how[j] {
+            As::Record => {
+                for i in 0..t.words[j] {
+                    let v = m.read(at(src, i));
+                    m.write(at(dst, i), v);
+                }
+            }
+            As::Expanded => {
+                for i in 0..obj::header(w) {
+                    let v = m.read(at(src, i));
+                    m.write(at(dst, i), v);
+                }
+                let count = t.words[j] - obj::header(w);
+                for i in 0..count {
+                    let child = t.first[j] + i;
+                    m.write(at(dst, composite::child(w, i)), pos[child as usize]);
+                }
+            }
+            As::StandIn => {
+                stand_ins += 1;
+                m.write(at(dst, obj::KIND), Kind::Remote as u32);
+                m.write(at(dst, obj::ID), owner);
+                m.write(at(dst, obj::SURFACE), owner);
+                for i in obj::EXTENTS..obj::header(w) {
+                    let v = m.read(at(src, i));
+                    m.write(at(dst, i), v);
+                }
+                m.write(at(dst, stand_in::remote(w)), t.off[j]);
+                m.write(at(dst, stand_in::base(w)), 0);
+                m.write(at(dst, stand_in::root(w)), 0);
+            }
+        }
+    }
+    Ok(Page {
+        words: p,
+        root: pos[0],
+        records: t.n as u32,
+        stand_ins,
+    })
+}
