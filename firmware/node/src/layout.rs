@@ -81,6 +81,35 @@ pub(crate) const G_EARLY_BV: Addr = G + 39;
 pub(crate) const G_BOUNDS: Addr = G + 40;
 /// The illumination nets' threshold (a scalar).
 pub(crate) const G_THRESHOLD: Addr = G + 52;
+// ---- the page-granular virtual memory (docs/raytrace-firmware.md, "Virtual memory";
+// written only when the worker runs with pages: 0 everywhere for whole memories) ----
+/// The page budget in words (0: whole-memory virtual memory, the thesis's).
+pub(crate) const G_PAGE_WORDS: Addr = G + 54;
+/// The page this worker waits for: one of the `PAGE_*` states.
+pub(crate) const G_PAGE_STATE: Addr = G + 55;
+/// The node it was asked of.
+pub(crate) const G_PAGE_OWNER: Addr = G + 56;
+/// Where it goes: the cache words reserved for it (the budget's worth).
+pub(crate) const G_PAGE_DEST: Addr = G + 57;
+/// Its words and its root's offset, once it is in.
+pub(crate) const G_PAGE_N: Addr = G + 58;
+pub(crate) const G_PAGE_ROOT: Addr = G + 59;
+/// The owner's page buffer: a done word (1 = free), the stream descriptor, the page.
+pub(crate) const G_PAGE_BUF: Addr = G + 60;
+/// Page requests received and not served yet.
+pub(crate) const G_PAGE_NPENDING: Addr = G + 61;
+/// The requester to look at first next time (requests are served round robin).
+pub(crate) const G_PAGE_NEXT: Addr = G + 62;
+pub(crate) const PAGE_IDLE: u32 = 0;
+pub(crate) const PAGE_REQUESTED: u32 = 1;
+pub(crate) const PAGE_LOADED: u32 = 2;
+/// Words of the owner's page buffer before the page: the done word and the stream
+/// descriptor.
+pub const PAGE_BUF_HEADER: u32 = 1 + STREAM_WORDS;
+/// With pages, a requester's entry of [`OBJR_HEADERS`] (unused: no whole memory is
+/// sent) keeps its page request: word 1 set while one waits, word 2 its offset.
+pub(crate) const REQ_PAGE_WAITING: u32 = 1;
+pub(crate) const REQ_PAGE_OFFSET: u32 = 2;
 pub(crate) const FLAG_VIEW: u32 = 1;
 pub(crate) const FLAG_LOBJ: u32 = 2;
 pub(crate) const FLAG_STOP: u32 = 4;

@@ -17,6 +17,12 @@
 //! 5. answers other workers' REQMEM with its own permanent memory, by DMA, from its
 //!    interrupt routine.
 //!
+//! With the page-granular virtual memory ([`Worker::with_pages`]; `docs/raytrace-firmware.md`,
+//! "Virtual memory") steps 4 and 5 go by pages instead: the search asks for the page of
+//! a remote hierarchy it reaches (REQPAGE), waits for it (PAGE) and goes on, the pixel
+//! traced again only when the cache had to be emptied; the owner builds each page into
+//! one buffer from its interrupt routine and streams it by DMA.
+//!
 //! A pixel's value does not depend on which worker traced it: every ray is traced to its
 //! true nearest hit over all the spaces it reaches (the thesis's shortcut of searching
 //! remote spaces only after a local miss is an option, `START` flag bit 1).
@@ -39,6 +45,7 @@ use ppds_protocol::mailbox::{
 };
 use ppds_protocol::net::note;
 use ppds_protocol::{Header, MsgType, NetConfig, HEADER_WORDS, MAX_NODES, PC};
+use ppds_raytrace::pager::Pager;
 use ppds_raytrace::{
     build, pixel_word, store_remote, Arena, Camera, Error, Hierarchy, Options, PixelFormat, Scene,
     Search, Surface, Tracer, Vec3, MAX_LEVEL,
@@ -55,6 +62,8 @@ pub struct WorkerConfig {
 #[derive(Debug)]
 pub struct Worker<S> {
     cfg: WorkerConfig,
+    /// The page budget in words; 0: the thesis's whole-memory virtual memory.
+    pages: u32,
     _s: PhantomData<S>,
 }
 
@@ -67,13 +76,23 @@ impl<S: Scalar> Worker<S> {
     pub fn new(cfg: WorkerConfig) -> Worker<S> {
         Worker {
             cfg,
+            pages: 0,
             _s: PhantomData,
         }
+    }
+
+    /// The program with the page-granular virtual memory: remote hierarchies fetched in
+    /// pages of at most `words` words (`ppds_raytrace::pager`; every worker of a run
+    /// must use the same budget). `words` of 0 keeps whole memories.
+    pub fn with_pages(mut self, words: u32) -> Worker<S> {
+        self.pages = words;
+        self
     }
 
     /// Runs the worker until the root sends STOP.
     pub fn run<M: Machine>(self, m: &mut M) {
         let net = self.cfg.net;
+        let pages = self.pages;
         save_net(m, &net);
         for a in G..G + G_WORDS {
             m.write(a, 0);
@@ -84,17 +103,34 @@ impl<S: Scalar> Worker<S> {
         for n in 0..MAX_NODES as u32 {
             m.write(OBJR_HEADERS + n * OBJR_HEADER_WORDS, 1);
         }
+        if pages != 0 {
+            m.write(G_PAGE_WORDS, pages);
+            for n in 0..MAX_NODES as u32 {
+                m.write(OBJR_HEADERS + n * OBJR_HEADER_WORDS + REQ_PAGE_WAITING, 0);
+            }
+        }
         m.set_ivtp(IVT);
         install::<S, M>(m);
         mailbox::install_dmaint::<M, MAILBOX>(m);
-        let dh: [c40::machine::Handler<M>; 6] = [
-            dmaint::<M, 0>,
-            dmaint::<M, 1>,
-            dmaint::<M, 2>,
-            dmaint::<M, 3>,
-            dmaint::<M, 4>,
-            dmaint::<M, 5>,
-        ];
+        let dh: [c40::machine::Handler<M>; 6] = if pages == 0 {
+            [
+                dmaint::<M, 0>,
+                dmaint::<M, 1>,
+                dmaint::<M, 2>,
+                dmaint::<M, 3>,
+                dmaint::<M, 4>,
+                dmaint::<M, 5>,
+            ]
+        } else {
+            [
+                dmaint_paged::<S, M, 0>,
+                dmaint_paged::<S, M, 1>,
+                dmaint_paged::<S, M, 2>,
+                dmaint_paged::<S, M, 3>,
+                dmaint_paged::<S, M, 4>,
+                dmaint_paged::<S, M, 5>,
+            ]
+        };
         for (p, f) in dh.into_iter().enumerate() {
             m.install_handler(Interrupt::DmaInt(p as u8).vector(), f);
         }
@@ -115,6 +151,18 @@ impl<S: Scalar> Worker<S> {
         let animated = m.read(G_FRAMES) > 1;
         let coherence = flags & 4 != 0 && animated;
         m.write(G_CACHE_END, MEMORY_END);
+        if pages != 0 && animated {
+            // The page buffer (this worker's pages are built there for the others):
+            // when animating, for good at the top of the permanent arena, like the
+            // animation tables (the object list above stays for the rebuilds).
+            let base = match perm.alloc_scratch(PAGE_BUF_HEADER + pages) {
+                Ok(a) => a,
+                Err(e) => fail(m, Error::OutOfMemory(e)),
+            };
+            m.write(base, 1);
+            m.write(G_PAGE_BUF, base);
+            m.write(G_CACHE_END, base);
+        }
         if animated {
             // The animation tables, for good at the top of the permanent arena: the
             // cache must stay below them (and below the object list, kept for the
@@ -152,9 +200,30 @@ impl<S: Scalar> Worker<S> {
         let perm_end = perm.base() + perm.used();
         m.write(G_CACHE_BASE, perm_end);
         m.write(G_CACHE_TOP, perm_end);
+        if pages != 0 && !animated {
+            // A single frame: the page buffer at the top of memory, over the object
+            // list (no longer needed once the hierarchy is built); the cache below it.
+            let words = PAGE_BUF_HEADER + pages;
+            let base = MEMORY_END - words;
+            if base < perm_end {
+                fail(
+                    m,
+                    Error::OutOfMemory(ppds_raytrace::ArenaError {
+                        needed: words,
+                        available: MEMORY_END - perm_end,
+                    }),
+                );
+            }
+            m.write(base, 1);
+            m.write(G_CACHE_END, base);
+            m.write(G_PAGE_BUF, base);
+        }
         m.annotate(note::MEMORY_USED, perm_end - MEMORY_BASE);
         // Serve the memory requests that came before the hierarchy was ready.
         serve_pending::<M>(m, &net, &mb);
+        if pages != 0 {
+            serve_pages::<S, M>(m, &net, &mb);
+        }
 
         // 2. BV to every other worker, then wait for theirs; GO to the root.
         send_bv::<S, M>(m, &net, &mb, h.root_addr());
@@ -209,6 +278,7 @@ impl<S: Scalar> Worker<S> {
                 &mb,
                 &scene,
                 opts,
+                pages,
                 block,
                 buf + 1 + HEADER_WORDS as u32 + 4,
                 coherence.then_some(&mut observer),
@@ -290,6 +360,11 @@ pub(crate) fn fail<M: Machine>(m: &mut M, e: Error) -> ! {
         Error::NoView => ("the scene has no view", 0),
         Error::BadBlock { x0, .. } => ("pixel block outside the image", x0),
         Error::QueueFull { capacity } => ("ray-tracer priority queue full", capacity),
+        Error::BadPageRequest { what, offset } => (what, offset),
+        Error::PageTooSmall { needed, .. } => (
+            "the page budget cannot hold a composite with its children (words needed)",
+            needed,
+        ),
         _ => ("ray-tracer error", 0),
     };
     m.fault(what, value)
@@ -379,9 +454,9 @@ fn spaces<M: Machine>(m: &mut M, net: &NetConfig, out: &mut [Hierarchy; MAX_NODE
     n
 }
 
-/// Traces a block (inclusive corners) into `out`, fetching remote memories as rays need
-/// them; with an observer, every pixel's shadow and illumination events go into the
-/// nets.
+/// Traces a block (inclusive corners) into `out`, fetching remote memories (or with a
+/// page budget `pages`, remote pages) as rays need them; with an observer, every pixel's
+/// shadow and illumination events go into the nets.
 #[allow(clippy::too_many_arguments)]
 fn trace_block<S: Scalar, M: Machine>(
     m: &mut M,
@@ -389,6 +464,7 @@ fn trace_block<S: Scalar, M: Machine>(
     mb: &Mailbox,
     scene: &Scene,
     opts: Options,
+    pages: u32,
     [x0, y0, x1, y1]: [u32; 4],
     out: Addr,
     mut observer: Option<&mut anim::NetObserver<S>>,
@@ -418,9 +494,22 @@ fn trace_block<S: Scalar, M: Machine>(
         while next < total {
             m.charge(Overhead::LoopIteration);
             let (x, y) = (x0 + next % width, y0 + next / width);
-            let traced = match observer.as_deref_mut() {
-                Some(obs) => tracer.trace_pixel(m, obs, x, y),
-                None => tracer.trace_pixel(m, &mut Quiet, x, y),
+            let traced = if pages == 0 {
+                match observer.as_deref_mut() {
+                    Some(obs) => tracer.trace_pixel(m, obs, x, y),
+                    None => tracer.trace_pixel(m, &mut Quiet, x, y),
+                }
+            } else {
+                let mut pager = NodePager::<S> {
+                    net,
+                    mb,
+                    budget: pages,
+                    _s: PhantomData,
+                };
+                match observer.as_deref_mut() {
+                    Some(obs) => tracer.trace_pixel_paged(m, obs, &mut pager, x, y),
+                    None => tracer.trace_pixel_paged(m, &mut Quiet, &mut pager, x, y),
+                }
             };
             match traced {
                 Ok(c) => {
@@ -437,6 +526,15 @@ fn trace_block<S: Scalar, M: Machine>(
                         obs.discard();
                     }
                     retries += 1;
+                    if pages != 0 {
+                        // The cache was emptied for a page: the search's records are
+                        // gone. A pixel that empties it twice needs more than it holds.
+                        if retries > 1 {
+                            m.fault("the cache cannot hold the pages one pixel needs", owner);
+                        }
+                        m.annotate(note::RETRACE, 1);
+                        continue 'restart;
+                    }
                     if retries > 2 * net.nodes {
                         // Every memory this pixel needs cannot be in the cache at once.
                         m.fault(
@@ -533,6 +631,205 @@ fn serve<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, requester: u32) {
     }
 }
 
+/// The page-granular virtual memory's side of the search: the [`Pager`] the tracer asks
+/// when it pops a stand-in (`ppds_raytrace::pager`). A resident page is followed at
+/// once; an absent one is asked of its owner (REQPAGE) and waited for, interrupts
+/// running (this worker keeps serving the others' requests meanwhile), then followed:
+/// the search goes on where it was, no pixel restart. Only when the cache has no room
+/// for a page is it emptied (the thesis's policy, §4.4.2): then the search's records are
+/// gone and the pixel is traced again ([`Error::NeedSpace`]).
+struct NodePager<'a, S> {
+    net: &'a NetConfig,
+    mb: &'a Mailbox,
+    budget: u32,
+    _s: PhantomData<S>,
+}
+
+impl<S: Scalar, M: Machine> Pager<M> for NodePager<'_, S> {
+    fn page(&mut self, m: &mut M, stand_in: Addr) -> Result<Hierarchy, Error> {
+        use ppds_raytrace::layout::obj;
+        use ppds_raytrace::pager::stand_in as si;
+        let w = S::WORDS as u32;
+        m.charge(Overhead::Call);
+        let owner = m.read(stand_in + obj::SURFACE);
+        if owner >= self.net.nodes || owner == self.net.me || owner == self.net.root {
+            return Err(Error::BadRecord {
+                addr: stand_in,
+                word: owner,
+                what: "stand-in for a node that has no space",
+            });
+        }
+        // A space's top-level stand-in (its BV, made when the BV came) keeps its root
+        // page in the cache table; a stand-in inside a page keeps it in its own words.
+        let e = CACHE_TABLE + owner * CACHE_ENTRY;
+        let top_level = stand_in == m.read(e + 3).wrapping_add(m.read(e + 4));
+        m.charge(Overhead::Branch);
+        let remote = if top_level {
+            if m.read(e) == CACHE_LOADED {
+                return Ok(Hierarchy {
+                    base: m.read(e + 1),
+                    root: m.read(e + 2),
+                });
+            }
+            ppds_raytrace::pager::ROOT
+        } else {
+            let base = m.read(stand_in + si::base(w));
+            if base != 0 {
+                return Ok(Hierarchy {
+                    base,
+                    root: m.read(stand_in + si::root(w)),
+                });
+            }
+            m.read(stand_in + si::remote(w))
+        };
+        // Room for a page of the budget's size at the top of the cache, or the cache
+        // emptied.
+        let base = m.read(G_CACHE_BASE);
+        let top = m.read(G_CACHE_TOP);
+        let end = m.read(G_CACHE_END);
+        if top.saturating_add(self.budget) > end {
+            if base.saturating_add(self.budget) > end {
+                m.fault(
+                    "the cache is smaller than one page (words free)",
+                    end.saturating_sub(base),
+                );
+            }
+            for node in 0..self.net.nodes {
+                m.charge(Overhead::LoopIteration);
+                m.write(CACHE_TABLE + node * CACHE_ENTRY, CACHE_EMPTY);
+            }
+            m.write(G_CACHE_TOP, base);
+            let ev = m.read(G_EVICTIONS);
+            m.write(G_EVICTIONS, ev + 1);
+            return Err(Error::NeedSpace {
+                space: owner,
+                owner,
+            });
+        }
+        m.write(G_PAGE_DEST, top);
+        m.write(G_PAGE_OWNER, owner);
+        m.write(G_PAGE_STATE, PAGE_REQUESTED);
+        m.annotate(note::PAGE_REQUEST, owner);
+        let me = self.net.me;
+        SMALL.send(m, self.net, self.mb, owner, MsgType::ReqPage, 2, |_, i| {
+            if i == 0 {
+                me
+            } else {
+                remote
+            }
+        });
+        wait_until(m, |m| m.read(G_PAGE_STATE) == PAGE_LOADED);
+        m.write(G_PAGE_STATE, PAGE_IDLE);
+        let n = m.read(G_PAGE_N);
+        let root = m.read(G_PAGE_ROOT);
+        m.write(G_CACHE_TOP, top + n);
+        m.annotate(note::PAGE_IN, n);
+        if top_level {
+            m.write(e + 1, top);
+            m.write(e + 2, root);
+            m.write(e, CACHE_LOADED);
+        } else {
+            m.write(stand_in + si::base(w), top);
+            m.write(stand_in + si::root(w), root);
+        }
+        Ok(Hierarchy { base: top, root })
+    }
+}
+
+/// Serves the next waiting page request if the page buffer is free: builds the page
+/// into the buffer and queues it for DMA (never blocking: this runs in interrupt
+/// routines). Requests are taken round robin; one still waits when the buffer is busy
+/// or its port's queue is full, and is served at a later DMA completion
+/// ([`dmaint_paged`]).
+fn serve_pages<S: Scalar, M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox) {
+    m.critical(|m| {
+        m.charge(Overhead::Call);
+        let buf = m.read(G_PAGE_BUF);
+        if buf == 0 || m.read(buf) != 1 || m.read(G_PAGE_NPENDING) == 0 {
+            return;
+        }
+        let start = m.read(G_PAGE_NEXT) % net.nodes.max(1);
+        let mut requester = None;
+        for k in 0..net.nodes {
+            m.charge(Overhead::LoopIteration);
+            let r = (start + k) % net.nodes;
+            if m.read(OBJR_HEADERS + r * OBJR_HEADER_WORDS + REQ_PAGE_WAITING) != 0 {
+                requester = Some(r);
+                break;
+            }
+        }
+        let Some(r) = requester else {
+            m.write(G_PAGE_NPENDING, 0);
+            return;
+        };
+        let hdr = OBJR_HEADERS + r * OBJR_HEADER_WORDS;
+        let offset = m.read(hdr + REQ_PAGE_OFFSET);
+        let own = Hierarchy {
+            base: m.read(G_OWN_BASE),
+            root: m.read(G_OWN_ROOT),
+        };
+        let perm = Arena::from_words(load4(m, G_PERM));
+        let budget = m.read(G_PAGE_WORDS);
+        let data = buf + PAGE_BUF_HEADER;
+        let page = match ppds_raytrace::pager::build_page::<S, M>(
+            m,
+            &own,
+            perm.used(),
+            offset,
+            budget,
+            net.me,
+            data,
+        ) {
+            Ok(p) => p,
+            Err(e) => fail(m, e),
+        };
+        let Some(port) = net.port_to(r) else {
+            m.fault("REQPAGE from a node with no route", r)
+        };
+        // Whole to a neighbour; in packets that fit the landing buffers of the nodes
+        // between otherwise (as `serve` sends whole memories).
+        let chunk = if mb.is_neighbour(m, net, r) {
+            page.words
+        } else {
+            mailbox::LANDING_PAYLOAD - 4
+        };
+        m.write(buf, 0);
+        if mb.send_stream(
+            m,
+            port,
+            buf + 1,
+            (r, MsgType::Page, net.me),
+            Stream::Offset {
+                prefix: [net.me, page.root, page.words, 0],
+                k: 3,
+            },
+            data,
+            page.words,
+            chunk,
+            buf,
+        ) {
+            m.write(hdr + REQ_PAGE_WAITING, 0);
+            let n = m.read(G_PAGE_NPENDING);
+            m.write(G_PAGE_NPENDING, n.saturating_sub(1));
+            m.write(G_PAGE_NEXT, r + 1);
+        } else {
+            // The port's queue is full: the request waits for a DMA completion.
+            m.write(buf, 1);
+        }
+    });
+}
+
+/// The DMAINTn routine with pages: [`dmaint`]'s work, then the next waiting page
+/// request once the page buffer is free.
+fn dmaint_paged<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
+    dmaint::<M, PORT>(m);
+    if m.read(G_BUILT) == 1 && m.read(G_PAGE_NPENDING) != 0 {
+        let net = load_net(m);
+        let mb = Mailbox::at(MAILBOX);
+        serve_pages::<S, M>(m, &net, &mb);
+    }
+}
+
 /// The DMAINTn routine: the link layer's work, then any memory request that found its
 /// port's queue full.
 fn dmaint<M: Machine, const PORT: u8>(m: &mut M) {
@@ -593,6 +890,9 @@ impl<S: Scalar, M: Machine> Receiver<M> for NodeRx<S> {
             // Owner, root, n, offset first: then the words go straight into the cache.
             Some(MsgType::RemoteObject) if prefix.is_empty() => Place::Prefix(4),
             Some(MsgType::RemoteObject) => place_memory(m, h, prefix),
+            // Owner, root, n, offset first: then the words go to the reserved cache words.
+            Some(MsgType::Page) if prefix.is_empty() => Place::Prefix(4),
+            Some(MsgType::Page) => place_page(m, h, prefix),
             _ => Place::Landing,
         }
     }
@@ -600,6 +900,10 @@ impl<S: Scalar, M: Machine> Receiver<M> for NodeRx<S> {
     fn deliver(&self, m: &mut M, _port: u8, h: &Header, prefix: &[u32], payload: Addr) {
         if h.msg_type() == Some(MsgType::RemoteObject) {
             memory_in(m, h, prefix);
+            return;
+        }
+        if h.msg_type() == Some(MsgType::Page) {
+            page_in(m, h, prefix);
             return;
         }
         let net = load_net(m);
@@ -799,6 +1103,36 @@ fn handle<S: Scalar, M: Machine>(
                 let k = G_REQ_PENDING + (requester / 32) % 4;
                 let word = m.read(k);
                 m.write(k, word | (1 << (requester % 32)));
+            }
+        }
+        Some(MsgType::ReqPage) => {
+            if h.length != 2 {
+                m.fault("REQPAGE of the wrong length", h.length);
+            }
+            let requester = c.word(m);
+            let offset = c.word(m);
+            if m.read(G_PAGE_WORDS) == 0 {
+                m.fault(
+                    "REQPAGE to a worker that serves whole memories (every worker must use pages)",
+                    requester,
+                );
+            }
+            if requester >= net.nodes || requester == net.me || requester == net.root {
+                m.fault("REQPAGE from a node that is not another worker", requester);
+            }
+            let hdr = OBJR_HEADERS + requester * OBJR_HEADER_WORDS;
+            if m.read(hdr + REQ_PAGE_WAITING) != 0 {
+                m.fault(
+                    "REQPAGE from a node whose last page request is not served yet",
+                    requester,
+                );
+            }
+            m.write(hdr + REQ_PAGE_OFFSET, offset);
+            m.write(hdr + REQ_PAGE_WAITING, 1);
+            let n = m.read(G_PAGE_NPENDING);
+            m.write(G_PAGE_NPENDING, n + 1);
+            if m.read(G_BUILT) == 1 {
+                serve_pages::<S, M>(m, &net, &mb);
             }
         }
         Some(MsgType::MoveData) => {
@@ -1028,5 +1362,33 @@ fn memory_in<M: Machine>(m: &mut M, h: &Header, prefix: &[u32]) {
         let e = CACHE_TABLE + owner * CACHE_ENTRY;
         m.write(e, CACHE_LOADED);
         m.annotate(note::MEMORY_IN, n);
+    }
+}
+
+/// PAGE packet: owner, the page's root offset, n, offset, then words `offset..` of the
+/// page (n words in all), into the cache words the waiting search reserved
+/// ([`NodePager`]). Anything else — no page asked for, another owner, a page larger than
+/// the budget, a packet past its end — is a fault.
+fn place_page<M: Machine>(m: &mut M, h: &Header, prefix: &[u32]) -> Place {
+    let (owner, root, n, off) = (prefix[0], prefix[1], prefix[2], prefix[3]);
+    let Some(chunk) = h.length.checked_sub(4) else {
+        m.fault("PAGE shorter than its prefix", h.length)
+    };
+    if m.read(G_PAGE_STATE) != PAGE_REQUESTED || owner != m.read(G_PAGE_OWNER) {
+        m.fault("a PAGE that was not asked for (from node)", owner);
+    }
+    if n > m.read(G_PAGE_WORDS) || root >= n || off.checked_add(chunk).is_none_or(|e| e > n) {
+        m.fault("malformed PAGE (words)", n);
+    }
+    Place::Direct(m.read(G_PAGE_DEST) + off)
+}
+
+/// The last words of a page are in: the waiting search may go on.
+fn page_in<M: Machine>(m: &mut M, h: &Header, prefix: &[u32]) {
+    let (root, n, off) = (prefix[1], prefix[2], prefix[3]);
+    if off + (h.length - 4) == n {
+        m.write(G_PAGE_N, n);
+        m.write(G_PAGE_ROOT, root);
+        m.write(G_PAGE_STATE, PAGE_LOADED);
     }
 }
