@@ -6,6 +6,7 @@
 //!          [--json FILE] [--rgb] [--speed X] [--quiet] [--backend timed|functional]
 //!          [--epsilon E] [--coherence] [--moving N] [--net-threshold X]
 //!          [--motion FILE] [--local-first] [--check-against-full]
+//!          [--vm whole|pages] [--page-words N]
 //! ppds trace vcd FILE [-o OUT.vcd] [--nodes LIST] [--ports LIST] [--from T] [--to T]
 //! ppds trace perfetto FILE [-o OUT.json] [--words] [--no-counters]
 //! ppds trace summary FILE
@@ -13,7 +14,7 @@
 //! ```
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use ppds_host::run::{self, Backend, RunError, RunOptions, ScalarKind};
+use ppds_host::run::{self, Backend, RunError, RunOptions, ScalarKind, Vm};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
@@ -67,6 +68,24 @@ impl From<ScalarArg> for ScalarKind {
             ScalarArg::C40 => ScalarKind::C40,
             ScalarArg::F32 => ScalarKind::F32,
             ScalarArg::F64 => ScalarKind::F64,
+        }
+    }
+}
+
+/// The workers' virtual memory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum VmArg {
+    /// The thesis's: a remote worker's whole permanent memory per request.
+    Whole,
+    /// Pages of a remote hierarchy, fetched as the search reaches them.
+    Pages,
+}
+
+impl From<VmArg> for Vm {
+    fn from(v: VmArg) -> Vm {
+        match v {
+            VmArg::Whole => Vm::Whole,
+            VmArg::Pages => Vm::Pages,
         }
     }
 }
@@ -166,6 +185,15 @@ struct RunArgs {
     /// frame against it (its time, the speed-up, differing pixels, PSNR).
     #[arg(long, requires = "coherence")]
     check_against_full: bool,
+    /// The workers' virtual memory (docs/raytrace-firmware.md, "Virtual memory"): whole
+    /// remote memories (the thesis's) or pages of remote hierarchies [default: whole,
+    /// pages when a whole remote memory cannot fit a worker's cache].
+    #[arg(long, value_enum, value_name = "VM")]
+    vm: Option<VmArg>,
+    /// With pages: the most words a page holds [default: 512, or the smallest page the
+    /// scene allows].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    page_words: Option<u32>,
 }
 
 #[derive(Debug, Args)]
@@ -348,6 +376,8 @@ impl RunArgs {
             motion: self.motion.clone(),
             local_first: self.local_first,
             check_against_full: self.check_against_full,
+            vm: self.vm.map(Vm::from),
+            page_words: self.page_words,
             ..RunOptions::default()
         }
     }

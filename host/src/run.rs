@@ -131,6 +131,80 @@ impl FromStr for Backend {
     }
 }
 
+/// The workers' virtual memory (`docs/raytrace-firmware.md`, "Virtual memory").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Vm {
+    /// The thesis's (§4.4.2): a remote worker's whole permanent memory per request,
+    /// cached for the frame, the cache emptied when full.
+    Whole,
+    /// Pages of a remote hierarchy ([`ppds_raytrace::pager`]): a request brings the top
+    /// of a subtree, at most the page budget's words.
+    Pages,
+}
+
+impl Vm {
+    /// The name on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Vm::Whole => "whole",
+            Vm::Pages => "pages",
+        }
+    }
+}
+
+impl fmt::Display for Vm {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Vm {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "whole" => Ok(Vm::Whole),
+            "pages" => Ok(Vm::Pages),
+            _ => Err(format!("unknown virtual memory {s:?} (use whole or pages)")),
+        }
+    }
+}
+
+/// The page budget unless told otherwise, in words.
+pub const DEFAULT_PAGE_WORDS: u32 = 512;
+
+/// The virtual memory a run uses, and why ([`plan_vm`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct VmPlan {
+    /// Which.
+    pub vm: Vm,
+    /// The page budget in words (0 with whole memories).
+    pub page_words: u32,
+    /// Why, for the user.
+    pub reason: String,
+}
+
+impl VmPlan {
+    /// The thesis's whole-memory virtual memory.
+    pub fn whole(reason: &str) -> VmPlan {
+        VmPlan {
+            vm: Vm::Whole,
+            page_words: 0,
+            reason: reason.to_string(),
+        }
+    }
+
+    /// One line: which and why.
+    pub fn describe(&self) -> String {
+        match self.vm {
+            Vm::Whole => format!("whole remote memories (the thesis's): {}", self.reason),
+            Vm::Pages => format!(
+                "pages of at most {} words: {}",
+                self.page_words, self.reason
+            ),
+        }
+    }
+}
+
 /// What to run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunOptions {
@@ -193,6 +267,12 @@ pub struct RunOptions {
     /// With `coherence`: run the same motion again as a full re-render and report each
     /// frame against it (time, speed-up, differing pixels, PSNR).
     pub check_against_full: bool,
+    /// The workers' virtual memory; `None`: whole memories, unless a whole remote
+    /// memory cannot fit a worker's cache ([`plan_vm`]).
+    pub vm: Option<Vm>,
+    /// The page budget in words; `None`: [`DEFAULT_PAGE_WORDS`] (raised to the
+    /// smallest page the scene allows).
+    pub page_words: Option<u32>,
 }
 
 impl Default for RunOptions {
@@ -225,6 +305,8 @@ impl Default for RunOptions {
             motion: None,
             local_first: false,
             check_against_full: false,
+            vm: None,
+            page_words: None,
         }
     }
 }
@@ -405,6 +487,56 @@ pub trait Firmware {
     fn preflight(&self, _scene: &Scene, _topology: &Topology) -> Result<(), RunError> {
         Ok(())
     }
+
+    /// [`Firmware::add_node`] with the run's virtual memory (by default ignored: the
+    /// firmware has one).
+    fn add_node_vm(&self, net: &mut Network, cfg: NetConfig, tiles: Tiles, vm: &VmPlan) {
+        let _ = vm;
+        self.add_node(net, cfg, tiles)
+    }
+
+    /// [`Firmware::add_functional_node`] with the run's virtual memory.
+    ///
+    /// # Errors
+    /// As [`Firmware::add_functional_node`].
+    fn add_functional_node_vm(
+        &self,
+        net: &mut FunctionalNetwork,
+        cfg: NetConfig,
+        tiles: Tiles,
+        vm: &VmPlan,
+    ) -> Result<(), RunError> {
+        let _ = vm;
+        self.add_functional_node(net, cfg, tiles)
+    }
+
+    /// The virtual memory the run uses ([`plan_vm`] for the project's firmware; by
+    /// default whole memories, whatever was asked).
+    ///
+    /// # Errors
+    /// Options that do not go together.
+    fn plan_vm(
+        &self,
+        _scene: &Scene,
+        _topology: &Topology,
+        _opts: &RunOptions,
+    ) -> Result<VmPlan, RunError> {
+        Ok(VmPlan::whole("this firmware has no other"))
+    }
+
+    /// [`Firmware::preflight`] with the run's virtual memory.
+    ///
+    /// # Errors
+    /// As [`Firmware::preflight`].
+    fn preflight_vm(
+        &self,
+        scene: &Scene,
+        topology: &Topology,
+        vm: &VmPlan,
+    ) -> Result<(), RunError> {
+        let _ = vm;
+        self.preflight(scene, topology)
+    }
 }
 
 /// The project's root and worker firmware (`ppds-root`, `ppds-node`), computing in `T`
@@ -431,10 +563,13 @@ impl<S: Scalar> Program for RootProgram<S> {
     }
 }
 
-struct WorkerProgram<S>(ppds_node::WorkerConfig, PhantomData<fn() -> S>);
+/// A worker and its page budget (0: whole memories).
+struct WorkerProgram<S>(ppds_node::WorkerConfig, u32, PhantomData<fn() -> S>);
 impl<S: Scalar> Program for WorkerProgram<S> {
     fn run<M: Machine>(self, m: &mut M) {
-        ppds_node::Worker::<S>::new(self.0).run(m)
+        ppds_node::Worker::<S>::new(self.0)
+            .with_pages(self.1)
+            .run(m)
     }
 }
 
@@ -442,6 +577,10 @@ impl<T: Scalar> Firmware for Thesis<T> {
     type Wire = T;
 
     fn add_node(&self, net: &mut Network, cfg: NetConfig, tiles: Tiles) {
+        self.add_node_vm(net, cfg, tiles, &VmPlan::whole("the default"))
+    }
+
+    fn add_node_vm(&self, net: &mut Network, cfg: NetConfig, tiles: Tiles, vm: &VmPlan) {
         let map = MemoryMap::PPDS;
         if cfg.me == cfg.root {
             net.add_node(
@@ -456,6 +595,7 @@ impl<T: Scalar> Firmware for Thesis<T> {
                 map,
                 WorkerProgram::<Metered<T, SimMeter>>(
                     ppds_node::WorkerConfig { net: cfg },
+                    vm.page_words,
                     PhantomData,
                 ),
             );
@@ -468,6 +608,16 @@ impl<T: Scalar> Firmware for Thesis<T> {
         cfg: NetConfig,
         tiles: Tiles,
     ) -> Result<(), RunError> {
+        self.add_functional_node_vm(net, cfg, tiles, &VmPlan::whole("the default"))
+    }
+
+    fn add_functional_node_vm(
+        &self,
+        net: &mut FunctionalNetwork,
+        cfg: NetConfig,
+        tiles: Tiles,
+        vm: &VmPlan,
+    ) -> Result<(), RunError> {
         let map = MemoryMap::PPDS;
         if cfg.me == cfg.root {
             net.add_node(
@@ -477,7 +627,11 @@ impl<T: Scalar> Firmware for Thesis<T> {
         } else {
             net.add_node(
                 map,
-                WorkerProgram::<T>(ppds_node::WorkerConfig { net: cfg }, PhantomData),
+                WorkerProgram::<T>(
+                    ppds_node::WorkerConfig { net: cfg },
+                    vm.page_words,
+                    PhantomData,
+                ),
             );
         }
         Ok(())
@@ -491,14 +645,129 @@ impl<T: Scalar> Firmware for Thesis<T> {
     }
 
     fn preflight(&self, scene: &Scene, topology: &Topology) -> Result<(), RunError> {
+        self.preflight_vm(scene, topology, &VmPlan::whole("the default"))
+    }
+
+    fn plan_vm(
+        &self,
+        scene: &Scene,
+        topology: &Topology,
+        opts: &RunOptions,
+    ) -> Result<VmPlan, RunError> {
+        plan_vm::<T>(scene, topology, opts)
+    }
+
+    fn preflight_vm(
+        &self,
+        scene: &Scene,
+        topology: &Topology,
+        vm: &VmPlan,
+    ) -> Result<(), RunError> {
         check_root_limits::<T>(scene)?;
-        for need in worker_memory::<T>(scene, topology) {
+        let tiles = partition::<T>(scene, topology);
+        for need in worker_memory_vm::<T>(scene, topology, &tiles, vm.page_words) {
             if !need.fits {
                 return Err(RunError::Memory(need.shortfall()));
             }
         }
         Ok(())
     }
+}
+
+/// The largest primitive record of `scene`, in words with `w`-word scalars.
+fn largest_record(scene: &Scene, w: u32) -> u32 {
+    use ppds_raytrace::footprint::{object_words, ShapeSize};
+    scene
+        .objects
+        .iter()
+        .map(|o| {
+            let s = match &o.shape {
+                Shape::Sphere { .. } => ShapeSize::Sphere,
+                Shape::Cone { .. } => ShapeSize::Cone,
+                Shape::Polygon { vertices } => ShapeSize::Polygon {
+                    vertices: vertices.len() as u32,
+                },
+                Shape::Patch { .. } => ShapeSize::Patch,
+            };
+            object_words(s, w).min(u32::MAX as u64) as u32
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+/// The virtual memory a run of `scene` on `topology` uses: what `opts.vm` forces, else
+/// the thesis's whole memories unless some worker's permanent memory is larger than
+/// another worker's cache (then a whole-memory transfer cannot fit, and pages are
+/// used, as the balanced split is when the equal one does not fit). The page budget is
+/// `opts.page_words` or [`DEFAULT_PAGE_WORDS`], at least the smallest page the scene
+/// allows ([`ppds_raytrace::pager::min_budget`]).
+///
+/// # Errors
+/// A page budget below the smallest page or above `MAX_PAGE_WORDS`, pages with
+/// motion picture coherence (its nets tell remote records by the whole memory that
+/// holds them), or a page budget with `--vm whole`.
+pub fn plan_vm<W: Scalar>(
+    scene: &Scene,
+    topology: &Topology,
+    opts: &RunOptions,
+) -> Result<VmPlan, RunError> {
+    use ppds_raytrace::pager::{min_budget, MAX_PAGE_WORDS};
+    let w = W::WORDS as u32;
+    let least = min_budget(w, largest_record(scene, w));
+    let budget = match opts.page_words {
+        Some(b) if b < least || b > MAX_PAGE_WORDS => {
+            return Err(RunError::Options(format!(
+                "--page-words {b}: a page must hold a composite with four of the scene's largest records ({least} words here) and at most {MAX_PAGE_WORDS} words"
+            )))
+        }
+        Some(b) => b,
+        None => DEFAULT_PAGE_WORDS.max(least),
+    };
+    if opts.vm == Some(Vm::Whole) && opts.page_words.is_some() {
+        return Err(RunError::Options(
+            "--page-words sets the page budget of --vm pages; --vm whole sends whole memories"
+                .into(),
+        ));
+    }
+    let pages = |reason: String| VmPlan {
+        vm: Vm::Pages,
+        page_words: budget,
+        reason,
+    };
+    let plan = match opts.vm {
+        Some(Vm::Whole) => VmPlan::whole("--vm whole"),
+        Some(Vm::Pages) => pages("--vm pages".into()),
+        None => {
+            let tiles = partition::<W>(scene, topology);
+            let needs = worker_memory_on::<W>(scene, topology, &tiles);
+            // The worst pair: the largest excess of a permanent memory over a cache.
+            let mut worst: Option<(usize, u64, usize, u64)> = None;
+            for a in &needs {
+                for b in needs.iter().filter(|b| b.node != a.node) {
+                    let excess = b.permanent_words as i128 - a.cache_words as i128;
+                    if excess > 0 && worst.is_none_or(|(_, p, _, c)| excess > p as i128 - c as i128)
+                    {
+                        worst = Some((b.node, b.permanent_words, a.node, a.cache_words));
+                    }
+                }
+            }
+            match worst {
+                Some((owner, words, at, cache)) => pages(format!(
+                    "node {owner}'s permanent memory ({words} words) is larger than node {at}'s cache ({cache} words), so a whole-memory transfer cannot fit (force either with --vm)"
+                )),
+                None => VmPlan::whole(
+                    "every worker's permanent memory fits every other worker's cache",
+                ),
+            }
+        }
+    };
+    if plan.vm == Vm::Pages && opts.coherence {
+        return Err(RunError::Options(format!(
+            "pages ({}) do not go with --coherence: its nets tell which worker holds a remote record by the whole memory it came in; use --vm whole, or render without --coherence",
+            plan.reason
+        )));
+    }
+    Ok(plan)
 }
 
 /// The scene against the root's buffers: lights, surfaces, and the largest object
@@ -562,6 +831,12 @@ pub struct WorkerNeed {
     pub permanent_words: u64,
     /// Words the worker has for all of this (`ppds_node::layout::available_words`).
     pub available: u64,
+    /// Words of the page buffer (with pages: `ppds_node::layout::PAGE_BUF_HEADER` and
+    /// the budget; 0 with whole memories).
+    pub page_buffer_words: u64,
+    /// Words of the cache of remote memories or pages, once the hierarchy is built (of
+    /// a single frame: everything above the permanent memory, but the page buffer).
+    pub cache_words: u64,
     /// Whether it fits.
     pub fits: bool,
 }
@@ -570,7 +845,16 @@ impl WorkerNeed {
     /// Words needed: the scene record, the stand-ins, the object list and the build's
     /// peak.
     pub fn needed(&self) -> u64 {
-        self.scene_words + self.stand_in_words + self.list_words.max(self.objects) + self.peak_words
+        (self.scene_words
+            + self.stand_in_words
+            + self.list_words.max(self.objects)
+            + self.peak_words)
+            .max(
+                self.scene_words
+                    + self.stand_in_words
+                    + self.permanent_words
+                    + self.page_buffer_words,
+            )
     }
 
     fn shortfall(&self) -> MemoryShortfall {
@@ -660,6 +944,18 @@ pub fn worker_memory_on<W: Scalar>(
     topology: &Topology,
     tiles: &Tiles,
 ) -> Vec<WorkerNeed> {
+    worker_memory_vm::<W>(scene, topology, tiles, 0)
+}
+
+/// [`worker_memory_on`] with pages of `page_words` words (0: whole memories): the page
+/// buffer goes at the top of memory once the hierarchy is built, over the object list
+/// (`ppds_node`, a single frame).
+pub fn worker_memory_vm<W: Scalar>(
+    scene: &Scene,
+    topology: &Topology,
+    tiles: &Tiles,
+    page_words: u32,
+) -> Vec<WorkerNeed> {
     use ppds_raytrace::footprint::{footprint, scene_words, ShapeSize};
     let n = topology.node_count();
     let root = topology.root();
@@ -703,7 +999,16 @@ pub fn worker_memory_on<W: Scalar>(
             let rest = available.saturating_sub(sw + stand_ins);
             let list = (rest / 16).max(64);
             let perm = rest.saturating_sub(list);
-            let fits = sw + stand_ins <= available && f.objects <= list && f.peak() <= perm;
+            let page_buffer = if page_words == 0 {
+                0
+            } else {
+                (ppds_node::layout::PAGE_BUF_HEADER + page_words) as u64
+            };
+            let after = rest.saturating_sub(f.permanent());
+            let fits = sw + stand_ins <= available
+                && f.objects <= list
+                && f.peak() <= perm
+                && page_buffer <= after;
             WorkerNeed {
                 node,
                 objects: f.objects,
@@ -713,6 +1018,8 @@ pub fn worker_memory_on<W: Scalar>(
                 peak_words: f.peak(),
                 permanent_words: f.permanent(),
                 available,
+                page_buffer_words: page_buffer,
+                cache_words: after.saturating_sub(page_buffer),
                 fits,
             }
         })
@@ -1103,7 +1410,11 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
         },
     )
     .map_err(RunError::Encode)?;
-    firmware.preflight(&scene, &topology)?;
+    let vm = firmware.plan_vm(&scene, &topology, opts)?;
+    firmware.preflight_vm(&scene, &topology, &vm)?;
+    if opts.progress {
+        eprintln!("ppds: virtual memory: {}", vm.describe());
+    }
 
     // Outputs.
     let writer = match &opts.out {
@@ -1173,11 +1484,15 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
             movers,
             net_threshold: opts.net_threshold,
             local_first: opts.local_first,
+            vm: vm.vm.name().to_string(),
+            page_words: (vm.vm == Vm::Pages).then_some(vm.page_words),
+            vm_reason: vm.reason.clone(),
         };
         return run_functional(
             firmware,
             FunctionalSetup {
                 configs: &configs,
+                vm: vm.clone(),
                 tiles,
                 topology: &topology,
                 card,
@@ -1198,7 +1513,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
             .without_link_events(),
     );
     for cfg in &configs {
-        firmware.add_node(&mut net, *cfg, tiles);
+        firmware.add_node_vm(&mut net, *cfg, tiles, &vm);
     }
     let timing = LinkTiming::default();
     net.wire(&topology, timing)
@@ -1230,6 +1545,9 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
         movers,
         net_threshold: opts.net_threshold,
         local_first: opts.local_first,
+        vm: vm.vm.name().to_string(),
+        page_words: (vm.vm == Vm::Pages).then_some(vm.page_words),
+        vm_reason: vm.reason.clone(),
     };
     let header = TraceHeader {
         seed: opts.seed as u64,
@@ -1338,6 +1656,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
 /// What a functional run needs from [`run_with`]'s set-up.
 struct FunctionalSetup<'a> {
     configs: &'a [NetConfig],
+    vm: VmPlan,
     tiles: Tiles,
     topology: &'a Topology,
     card: Card<PcProgram>,
@@ -1358,7 +1677,7 @@ fn run_functional<F: Firmware>(
     let card_at = s.topology.printer_port();
     let mut net = FunctionalNetwork::new();
     for cfg in s.configs {
-        firmware.add_functional_node(&mut net, *cfg, s.tiles)?;
+        firmware.add_functional_node_vm(&mut net, *cfg, s.tiles, &s.vm)?;
     }
     net.wire(s.topology)
         .map_err(|e| RunError::Setup(e.to_string()))?;

@@ -77,6 +77,13 @@ pub struct RunInfo {
     pub net_threshold: Option<f64>,
     /// The thesis's local-first search of remote spaces (START flag bit 1).
     pub local_first: bool,
+    /// The workers' virtual memory: `whole` (the thesis's) or `pages`
+    /// (`docs/raytrace-firmware.md`, "Virtual memory").
+    pub vm: String,
+    /// The page budget in words, with pages.
+    pub page_words: Option<u32>,
+    /// Why the run uses that virtual memory.
+    pub vm_reason: String,
 }
 
 /// How the run ended.
@@ -131,8 +138,13 @@ pub struct NodePeriod {
     pub reqmem: u64,
     /// Words of remote memory received.
     pub memory_in_words: u64,
-    /// Pixels traced again after a remote memory arrived.
+    /// Pixels traced again after a remote memory arrived (or, with pages, after the
+    /// cache was emptied).
     pub retraced: u64,
+    /// Pages requested (the page-granular virtual memory).
+    pub page_requests: u64,
+    /// Words of pages received.
+    pub page_words: u64,
 }
 
 /// One link over a period.
@@ -486,6 +498,8 @@ impl Report {
                         reqmem: wk.reqmem,
                         memory_in_words: wk.memory_in_words,
                         retraced: wk.retraced,
+                        page_requests: wk.page_requests,
+                        page_words: wk.page_words,
                     }
                 })
                 .collect();

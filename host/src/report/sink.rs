@@ -62,6 +62,10 @@ pub struct NodeAcc {
     pub memory_in_words: u64,
     /// Pixels traced again after a remote memory arrived (`note::RETRACE`).
     pub retraced: u64,
+    /// Pages requested (`note::PAGE_REQUEST`).
+    pub page_requests: u64,
+    /// Words of pages received (`note::PAGE_IN`).
+    pub page_words: u64,
 }
 
 /// One link's figures over a period.
@@ -129,6 +133,8 @@ impl PeriodAcc {
                 n.reqmem += o.reqmem;
                 n.memory_in_words += o.memory_in_words;
                 n.retraced += o.retraced;
+                n.page_requests += o.page_requests;
+                n.page_words += o.page_words;
             }
         }
         for (i, o) in other.links.iter().enumerate() {
@@ -521,6 +527,8 @@ impl TraceSink for ReportSink {
                     note::REQMEM => n.reqmem += 1,
                     note::MEMORY_IN => n.memory_in_words += value as u64,
                     note::RETRACE => n.retraced += value as u64,
+                    note::PAGE_REQUEST => n.page_requests += 1,
+                    note::PAGE_IN => n.page_words += value as u64,
                     _ => {}
                 }
             }

@@ -48,6 +48,14 @@ pub fn render(r: &Report) -> String {
         "ppds run: {} on {} ({} nodes, root {}, card on node {} port {}), {}x{} {}, {} arithmetic, quantum {}, seed {}",
         i.scene, i.topology, i.nodes, i.root, i.card.0, i.card.1, i.width, i.height, i.pixels, i.scalar, i.quantum, i.seed
     );
+    if i.vm == "pages" {
+        let _ = writeln!(
+            out,
+            "virtual memory: pages of at most {} words ({})",
+            i.page_words.unwrap_or(0),
+            i.vm_reason
+        );
+    }
     let _ = writeln!(out);
     let _ = writeln!(
         out,
@@ -187,6 +195,28 @@ pub fn render(r: &Report) -> String {
             n.reqmem,
             mem
         );
+    }
+
+    if i.vm == "pages" {
+        // The page-granular virtual memory: requests and words per worker and frame.
+        let _ = writeln!(out, "\npage requests / page words received, per worker");
+        let row = |label: &str, p: &Period| {
+            let cells: Vec<String> = p
+                .nodes
+                .iter()
+                .filter(|n| n.role == "worker")
+                .map(|n| format!("{}/{}", n.page_requests, n.page_words))
+                .collect();
+            format!("{label:>6}  {}", cells.join("  "))
+        };
+        for f in &r.frames {
+            let _ = writeln!(
+                out,
+                "{}",
+                row(&f.frame.map_or("?".into(), |n| n.to_string()), f)
+            );
+        }
+        let _ = writeln!(out, "{}", row("total", &r.totals));
     }
 
     let h = &r.host;
