@@ -169,8 +169,11 @@ impl FromStr for Vm {
     }
 }
 
-/// The page budget unless told otherwise, in words.
-pub const DEFAULT_PAGE_WORDS: u32 = 512;
+/// The page budget unless told otherwise, in words. Measured on balls-4 on the PPDS
+/// (`docs/raytrace-firmware.md`, "Virtual memory"): with 512-word pages one pixel at
+/// 32×24 needs more pages than the 11K-word cache holds; 256 and 128 render 64×48, 256
+/// slightly faster.
+pub const DEFAULT_PAGE_WORDS: u32 = 256;
 
 /// The virtual memory a run uses, and why ([`plan_vm`]).
 #[derive(Clone, Debug, PartialEq, Eq)]

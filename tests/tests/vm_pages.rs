@@ -1,0 +1,478 @@
+//! The page-granular virtual memory (`docs/raytrace-firmware.md`, "Virtual memory";
+//! `ppds_raytrace::pager`, `ppds_node::Worker::with_pages`) against the thesis's
+//! whole-memory one (§4.4.2).
+//!
+//! * A pixel's value does not depend on which worker traced it nor on which pages were
+//!   cached: balls-3 on the PPDS with pages (the default budget, and the smallest budget
+//!   the scene allows, which needs many small pages and empties the cache often) is
+//!   bit-identical to whole memories and to one worker.
+//! * The run's choice: whole memories unless a whole remote memory cannot fit a cache
+//!   (balls-4 on the PPDS), what `--vm` forces, the budget's bounds.
+//! * A page request the owner cannot serve is an error value naming what and where
+//!   (the node turns it into a fault), never a panic.
+//! * balls-4 renders on the PPDS (32×24; the cache is emptied many times, and pages of
+//!   two budgets give the same pixels), within the project's PSNR bound of the reference
+//!   renderer; 64×48 for the record with
+//!   `cargo test --release -p ppds-integration --test vm_pages -- --ignored --nocapture`.
+//!
+//! Run with `--nocapture` to see the figures.
+
+use c40::cost::Overhead;
+use c40::machine::Handler;
+use c40::memmap::Addr;
+use c40::regs::{Die, Iie, Iif, St};
+use c40::{Machine, F40};
+use c40_sim::topology;
+use ppds_host::image::Image;
+use ppds_host::reference;
+use ppds_host::run::{self, RunError, RunOptions, RunSummary, ScalarKind, Vm};
+use ppds_raytrace::pager::{self, build_page, min_budget, stand_in, ROOT};
+use ppds_raytrace::{build_from_slice, store_sphere, Arena, Error, Kind, Vec3};
+use std::path::PathBuf;
+
+fn scene_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes")
+        .join(name)
+}
+
+/// SPD balls at `size_factor`, written by the generator (`ppds_host::spd`) once.
+fn balls_file(size_factor: u32) -> PathBuf {
+    if size_factor == 2 {
+        return scene_path("balls-2.nff");
+    }
+    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("balls-{size_factor}.nff"));
+    let text = ppds_host::spd::balls_nff(size_factor).unwrap();
+    if std::fs::read_to_string(&p).ok().as_deref() != Some(text.as_str()) {
+        std::fs::write(&p, text).unwrap();
+    }
+    p
+}
+
+fn render(
+    scene: PathBuf,
+    workers: u32,
+    size: (u32, u32),
+    vm: Option<Vm>,
+    page_words: Option<u32>,
+) -> RunSummary {
+    let opts = RunOptions {
+        scene: Some(scene),
+        workers: Some(workers),
+        frames: Some(1),
+        size: Some(size),
+        scalar: ScalarKind::C40,
+        keep_frames: true,
+        vm,
+        page_words,
+        ..RunOptions::default()
+    };
+    match run::run(&opts) {
+        Ok(s) => s,
+        Err(e) => panic!("{workers} workers, {vm:?} {page_words:?}: {e}"),
+    }
+}
+
+/// (page requests, page words, memory requests, retraced) over the workers.
+fn vm_figures(s: &RunSummary) -> (u64, u64, u64, u64) {
+    let n = &s.report.totals.nodes;
+    (
+        n.iter().map(|n| n.page_requests).sum(),
+        n.iter().map(|n| n.page_words).sum(),
+        n.iter().map(|n| n.reqmem).sum(),
+        n.iter().map(|n| n.retraced).sum(),
+    )
+}
+
+#[test]
+fn balls_3_with_pages_is_bit_identical_to_whole_memories_and_to_one_worker() {
+    const SIZE: (u32, u32) = (32, 24);
+    let scene = balls_file(3);
+    let t0 = std::time::Instant::now();
+    let one = render(scene.clone(), 1, SIZE, None, None);
+    let whole = render(scene.clone(), 3, SIZE, Some(Vm::Whole), None);
+    let pages = render(scene.clone(), 3, SIZE, Some(Vm::Pages), None);
+    let parsed = ppds_host::nff::read_file(&scene).unwrap().scene;
+    let least = min_budget(1, 23);
+    assert!(parsed.objects.iter().all(|o| matches!(
+        o.shape,
+        ppds_host::scene::Shape::Sphere { .. } | ppds_host::scene::Shape::Polygon { .. }
+    )));
+    let tiny = render(scene.clone(), 3, SIZE, Some(Vm::Pages), Some(least));
+    let wall = t0.elapsed().as_secs_f64();
+    let frame = |s: &RunSummary| -> Image { s.frames[0].image.clone() };
+    let reference = frame(&one);
+    for (name, s) in [
+        ("whole memories", &whole),
+        ("pages", &pages),
+        ("smallest pages", &tiny),
+    ] {
+        assert_eq!(
+            s.report.totals.pixels_received,
+            Some((SIZE.0 * SIZE.1) as u64)
+        );
+        assert!(
+            frame(s) == reference,
+            "balls-3, 3 workers with {name}: the frame differs from one worker's"
+        );
+    }
+    let (pr, pw, rm, rt) = vm_figures(&whole);
+    assert_eq!((pr, pw), (0, 0), "whole memories ask for no page");
+    assert!(rm > 0, "the 3-worker run needs remote memories");
+    let (pr1, pw1, rm1, rt1) = vm_figures(&pages);
+    assert_eq!(rm1, 0, "pages ask for no whole memory");
+    assert!(pr1 > 0 && pw1 > 0);
+    let (pr2, pw2, _, rt2) = vm_figures(&tiny);
+    assert!(pr2 > pr1, "smaller pages, more of them");
+    assert_eq!(pages.report.run.vm, "pages");
+    assert_eq!(pages.report.run.page_words, Some(run::DEFAULT_PAGE_WORDS));
+    eprintln!(
+        "balls-3 {}x{}: 1 worker {:.1} ms; 3 workers whole {:.1} ms ({rm} memories, {} words, {rt} retraced), pages of {} {:.1} ms ({pr1} pages, {pw1} words, {rt1} retraced), pages of {least} {:.1} ms ({pr2} pages, {pw2} words, {rt2} retraced); wall {wall:.1} s",
+        SIZE.0,
+        SIZE.1,
+        one.report.frames[0].seconds * 1e3,
+        whole.report.frames[0].seconds * 1e3,
+        whole
+            .report
+            .totals
+            .nodes
+            .iter()
+            .map(|n| n.memory_in_words)
+            .sum::<u64>(),
+        run::DEFAULT_PAGE_WORDS,
+        pages.report.frames[0].seconds * 1e3,
+        tiny.report.frames[0].seconds * 1e3,
+    );
+}
+
+#[test]
+fn the_run_picks_whole_memories_unless_one_cannot_fit_a_cache() {
+    let ppds = topology::ppds();
+    let opts = RunOptions::default();
+    // balls-2: every memory fits every cache: the thesis's whole memories.
+    let b2 = ppds_host::nff::read_file(&scene_path("balls-2.nff"))
+        .unwrap()
+        .scene;
+    let plan = run::plan_vm::<F40>(&b2, &ppds, &opts).unwrap();
+    assert_eq!((plan.vm, plan.page_words), (Vm::Whole, 0));
+    // balls-4 (balanced split): a worker's memory is larger than the others' caches.
+    let b4 = ppds_host::spd::balls(4).unwrap();
+    let plan = run::plan_vm::<F40>(&b4, &ppds, &opts).unwrap();
+    assert_eq!(plan.vm, Vm::Pages, "{}", plan.reason);
+    assert_eq!(plan.page_words, run::DEFAULT_PAGE_WORDS);
+    assert!(plan.reason.contains("cache"), "{}", plan.reason);
+    let needs = run::worker_memory_vm::<F40>(
+        &b4,
+        &ppds,
+        &run::partition::<F40>(&b4, &ppds),
+        plan.page_words,
+    );
+    for n in &needs {
+        assert!(n.fits, "node {} with pages: {n:?}", n.node);
+        assert!(n.cache_words > 4 * plan.page_words as u64, "{n:?}");
+        eprintln!(
+            "balls-4 on the PPDS with pages: node {} holds {} objects, permanent {} words, page buffer {}, cache {} words",
+            n.node, n.objects, n.permanent_words, n.page_buffer_words, n.cache_words
+        );
+    }
+    eprintln!("balls-4: {}", plan.describe());
+    // Forced either way.
+    let whole = RunOptions {
+        vm: Some(Vm::Whole),
+        ..RunOptions::default()
+    };
+    assert_eq!(
+        run::plan_vm::<F40>(&b4, &ppds, &whole).unwrap().vm,
+        Vm::Whole
+    );
+    let pages = RunOptions {
+        vm: Some(Vm::Pages),
+        page_words: Some(300),
+        ..RunOptions::default()
+    };
+    let p = run::plan_vm::<F40>(&b2, &ppds, &pages).unwrap();
+    assert_eq!((p.vm, p.page_words), (Vm::Pages, 300));
+    // The budget's bounds, and pages with coherence.
+    let least = min_budget(1, 23);
+    for (bad, what) in [
+        (least - 1, "a composite with four"),
+        (pager::MAX_PAGE_WORDS + 1, "at most"),
+    ] {
+        let o = RunOptions {
+            vm: Some(Vm::Pages),
+            page_words: Some(bad),
+            ..RunOptions::default()
+        };
+        match run::plan_vm::<F40>(&b2, &ppds, &o) {
+            Err(RunError::Options(e)) => assert!(e.contains(what), "{e}"),
+            other => panic!("--page-words {bad}: {other:?}"),
+        }
+    }
+    let coh = RunOptions {
+        vm: Some(Vm::Pages),
+        coherence: true,
+        ..RunOptions::default()
+    };
+    assert!(matches!(
+        run::plan_vm::<F40>(&b2, &ppds, &coh),
+        Err(RunError::Options(_))
+    ));
+}
+
+/// A node's memory as a flat word array (no time): enough for the page builder.
+struct Flat {
+    base: Addr,
+    mem: Vec<u32>,
+}
+
+impl Flat {
+    fn slot(&self, addr: Addr) -> usize {
+        let i = addr.wrapping_sub(self.base) as usize;
+        assert!(i < self.mem.len(), "access outside memory: {addr:#010x}");
+        i
+    }
+}
+
+impl Machine for Flat {
+    fn read(&mut self, addr: Addr) -> u32 {
+        self.mem[self.slot(addr)]
+    }
+    fn write(&mut self, addr: Addr, value: u32) {
+        let i = self.slot(addr);
+        self.mem[i] = value;
+    }
+    fn charge(&mut self, _: Overhead) {}
+    fn st(&mut self) -> St {
+        St::default()
+    }
+    fn set_st(&mut self, _: St) {}
+    fn iie(&mut self) -> Iie {
+        Iie::default()
+    }
+    fn set_iie(&mut self, _: Iie) {}
+    fn iif(&mut self) -> Iif {
+        Iif::default()
+    }
+    fn set_iif(&mut self, _: Iif) {}
+    fn die(&mut self) -> Die {
+        Die::default()
+    }
+    fn set_die(&mut self, _: Die) {}
+    fn ivtp(&mut self) -> Addr {
+        0
+    }
+    fn set_ivtp(&mut self, _: Addr) {}
+    fn tvtp(&mut self) -> Addr {
+        0
+    }
+    fn set_tvtp(&mut self, _: Addr) {}
+    fn idle(&mut self) {}
+    fn install_handler(&mut self, _: u32, _: Handler<Self>) {}
+    fn fault(&mut self, reason: &'static str, value: u32) -> ! {
+        panic!("fault: {reason} ({value})")
+    }
+}
+
+/// 200 spheres on a line in an arena at `BASE`, their hierarchy, and room for a page.
+const BASE: Addr = 0x1000;
+const OUT: Addr = 0x9000;
+
+fn owner_memory() -> (Flat, ppds_raytrace::Hierarchy, u32) {
+    let mut m = Flat {
+        base: BASE,
+        mem: vec![0; 0x10000],
+    };
+    let mut arena = Arena::new(BASE, 0x6000);
+    let mut objs = Vec::new();
+    for i in 0..200u32 {
+        let c = Vec3 {
+            x: F40::from_f64(i as f64 * 1.5),
+            y: F40::from_f64((i % 7) as f64),
+            z: F40::from_f64(0.0),
+        };
+        objs.push(store_sphere(&mut m, &mut arena, i + 1, 0, c, F40::from_f64(0.5)).unwrap());
+    }
+    let h = build_from_slice::<F40, Flat>(&mut m, &mut arena, &objs).unwrap();
+    let used = arena.used();
+    (m, h, used)
+}
+
+/// Walks a page as the search would (from its root, page-relative links below their
+/// parents); returns (records, stand-ins, the remote offsets the stand-ins name).
+fn walk(m: &mut Flat, root: u32) -> (u32, u32, Vec<u32>) {
+    use ppds_raytrace::layout::{composite, obj};
+    let (mut records, mut stand_ins, mut remote) = (0, 0, Vec::new());
+    let mut todo = vec![root];
+    while let Some(off) = todo.pop() {
+        records += 1;
+        let a = OUT + off;
+        match m.read(a + obj::KIND) {
+            k if k == Kind::Composite as u32 => {
+                for i in 0..m.read(a + obj::COUNT) {
+                    let c = m.read(a + composite::child(1, i));
+                    assert!(c < off, "child {c} not below its parent {off}");
+                    todo.push(c);
+                }
+            }
+            k if k == Kind::Remote as u32 => {
+                stand_ins += 1;
+                assert_eq!(m.read(a + stand_in::base(1)), 0, "not resident");
+                remote.push(m.read(a + stand_in::remote(1)));
+            }
+            k => assert_eq!(k, Kind::Sphere as u32),
+        }
+    }
+    (records, stand_ins, remote)
+}
+
+#[test]
+fn pages_cover_the_hierarchy_within_their_budget_and_bad_requests_are_errors() {
+    let (mut m, h, used) = owner_memory();
+    // Every page within the budget, and following the stand-ins from the root reaches
+    // every one of the 200 spheres exactly once.
+    for budget in [min_budget(1, 8), 128, 512, 2048] {
+        let mut todo = vec![ROOT];
+        let mut spheres = 0;
+        let mut pages = 0;
+        while let Some(off) = todo.pop() {
+            let page = build_page::<F40, Flat>(&mut m, &h, used, off, budget, 2, OUT).unwrap();
+            assert!(page.words <= budget, "{budget}: {page:?}");
+            let (records, stand_ins, remote) = walk(&mut m, page.root);
+            assert_eq!((records, stand_ins), (page.records, page.stand_ins));
+            spheres += count_spheres(&mut m, page.root);
+            todo.extend(remote);
+            pages += 1;
+        }
+        assert_eq!(spheres, 200, "budget {budget}");
+        eprintln!("200 spheres, budget {budget}: {pages} pages");
+    }
+    // Bad requests: errors naming the offset, never a panic.
+    let bad = |m: &mut Flat, off: u32, budget: u32| {
+        build_page::<F40, Flat>(m, &h, used, off, budget, 2, OUT).unwrap_err()
+    };
+    assert!(matches!(
+        bad(&mut m, used + 5, 512),
+        Error::BadPageRequest { offset, what } if offset == used + 5 && what.contains("outside")
+    ));
+    // Offset 0 is the first sphere, not a composite.
+    assert!(matches!(
+        bad(&mut m, 0, 512),
+        Error::BadPageRequest { what, .. } if what.contains("not a composite")
+    ));
+    assert!(matches!(
+        bad(&mut m, ROOT, pager::MAX_PAGE_WORDS + 1),
+        Error::BadPageRequest { .. }
+    ));
+    assert!(matches!(
+        bad(&mut m, ROOT, 20),
+        Error::PageTooSmall { budget: 20, .. }
+    ));
+    // Corrupt records: a child link above its parent, a bad child count.
+    let root = BASE + h.root;
+    let saved = m.read(root + ppds_raytrace::layout::composite::child(1, 0));
+    m.write(
+        root + ppds_raytrace::layout::composite::child(1, 0),
+        h.root + 1,
+    );
+    assert!(matches!(
+        bad(&mut m, ROOT, 512),
+        Error::BadPageRequest { what, .. } if what.contains("below its parent")
+    ));
+    m.write(root + ppds_raytrace::layout::composite::child(1, 0), saved);
+    let count = m.read(root + ppds_raytrace::layout::obj::COUNT);
+    m.write(root + ppds_raytrace::layout::obj::COUNT, 9);
+    assert!(matches!(
+        bad(&mut m, ROOT, 512),
+        Error::BadPageRequest { what, .. } if what.contains("child count")
+    ));
+    m.write(root + ppds_raytrace::layout::obj::COUNT, count);
+    assert!(build_page::<F40, Flat>(&mut m, &h, used, ROOT, 512, 2, OUT).is_ok());
+    // Random words in the owner's memory never panic the builder.
+    let mut x = 0x1234_5678u32;
+    for _ in 0..2000 {
+        x ^= x << 13;
+        x ^= x >> 17;
+        x ^= x << 5;
+        let a = BASE + x % used;
+        let old = m.read(a);
+        m.write(a, x.rotate_left(7) % 64);
+        let _ = build_page::<F40, Flat>(&mut m, &h, used, ROOT, 512, 2, OUT);
+        let _ = build_page::<F40, Flat>(&mut m, &h, used, x % (used + 10), 512, 2, OUT);
+        m.write(a, old);
+    }
+}
+
+fn count_spheres(m: &mut Flat, root: u32) -> usize {
+    use ppds_raytrace::layout::{composite, obj};
+    let mut n = 0;
+    let mut todo = vec![root];
+    while let Some(off) = todo.pop() {
+        let a = OUT + off;
+        match m.read(a + obj::KIND) {
+            k if k == Kind::Composite as u32 => {
+                for i in 0..m.read(a + obj::COUNT) {
+                    todo.push(m.read(a + composite::child(1, i)));
+                }
+            }
+            k if k == Kind::Sphere as u32 => n += 1,
+            _ => {}
+        }
+    }
+    n
+}
+
+/// balls-4 on the PPDS at `size`: the run picks pages, and the frame is within the
+/// project's bound of the f64 reference renderer.
+fn balls_4_on_the_ppds(size: (u32, u32)) {
+    let scene = balls_file(4);
+    let t0 = std::time::Instant::now();
+    let s = render(scene.clone(), 3, size, None, None);
+    let wall = t0.elapsed().as_secs_f64();
+    assert_eq!(s.report.run.vm, "pages", "{}", s.report.run.vm_reason);
+    let parsed = ppds_host::nff::read_file(&scene).unwrap().scene;
+    let reference = reference::render(&parsed, size.0, size.1, &reference::Options::default());
+    let c = s.frames[0].image.compare(&reference).unwrap();
+    let (pr, pw, _, rt) = vm_figures(&s);
+    eprintln!(
+        "balls-4 {}x{} on the PPDS with pages: {:.3} s emulated, wall {wall:.1} s, {pr} pages ({pw} words), {rt} retraced, vs reference {} of {} pixels differ (max {}), PSNR {:.1} dB",
+        size.0,
+        size.1,
+        s.report.frames[0].seconds,
+        c.differing,
+        c.pixels,
+        c.max_diff,
+        c.psnr
+    );
+    assert!(c.psnr >= 40.0, "PSNR {:.1} dB", c.psnr);
+}
+
+#[test]
+fn balls_4_renders_on_the_ppds_with_pages() {
+    balls_4_on_the_ppds((32, 24));
+}
+
+#[test]
+fn balls_4_with_pages_of_two_budgets_gives_the_same_pixels_through_many_evictions() {
+    const SIZE: (u32, u32) = (16, 12);
+    let scene = balls_file(4);
+    let a = render(scene.clone(), 3, SIZE, Some(Vm::Pages), Some(128));
+    let b = render(scene, 3, SIZE, Some(Vm::Pages), Some(512));
+    let (pa, _, _, ra) = vm_figures(&a);
+    let (pb, _, _, rb) = vm_figures(&b);
+    assert!(
+        ra > 0 && rb > 0,
+        "the cache was emptied (pixels retraced: {ra}, {rb})"
+    );
+    assert!(pa > pb);
+    assert!(
+        a.frames[0].image == b.frames[0].image,
+        "pages of 128 and 512 words give different pixels"
+    );
+    eprintln!("balls-4 {}x{}: pages of 128 words {pa} requests {ra} retraced, of 512 {pb} requests {rb} retraced: same frame", SIZE.0, SIZE.1);
+}
+
+#[test]
+#[ignore = "the figures of docs/raytrace-firmware.md: a few seconds in a release build"]
+fn balls_4_at_64x48_on_the_ppds_with_pages() {
+    balls_4_on_the_ppds((64, 48));
+}
