@@ -187,7 +187,7 @@ struct RunArgs {
     check_against_full: bool,
     /// The workers' virtual memory (docs/raytrace-firmware.md, "Virtual memory"): whole
     /// remote memories (the thesis's) or pages of remote hierarchies [default: whole,
-    /// pages when a whole remote memory cannot fit a worker's cache].
+    /// pages when a worker's cache cannot hold the other workers' memories at once].
     #[arg(long, value_enum, value_name = "VM")]
     vm: Option<VmArg>,
     /// With pages: the most words a page holds [default: 512, or the smallest page the

@@ -270,8 +270,8 @@ pub struct RunOptions {
     /// With `coherence`: run the same motion again as a full re-render and report each
     /// frame against it (time, speed-up, differing pixels, PSNR).
     pub check_against_full: bool,
-    /// The workers' virtual memory; `None`: whole memories, unless a whole remote
-    /// memory cannot fit a worker's cache ([`plan_vm`]).
+    /// The workers' virtual memory; `None`: whole memories, unless a worker's cache
+    /// cannot hold the other workers' memories at once ([`plan_vm`]).
     pub vm: Option<Vm>,
     /// The page budget in words; `None`: [`DEFAULT_PAGE_WORDS`] (raised to the
     /// smallest page the scene allows).
@@ -699,9 +699,11 @@ fn largest_record(scene: &Scene, w: u32) -> u32 {
 }
 
 /// The virtual memory a run of `scene` on `topology` uses: what `opts.vm` forces, else
-/// the thesis's whole memories unless some worker's permanent memory is larger than
-/// another worker's cache (then a whole-memory transfer cannot fit, and pages are
-/// used, as the balanced split is when the equal one does not fit). The page budget is
+/// the thesis's whole memories unless some worker's cache cannot hold the other
+/// workers' permanent memories all at once (one of them larger than the cache: a
+/// whole-memory transfer cannot fit at all; together larger: a pixel whose rays cross
+/// every space cannot have them all) — then pages, as the balanced split is used when
+/// the equal one does not fit. The page budget is
 /// `opts.page_words` or [`DEFAULT_PAGE_WORDS`], at least the smallest page the scene
 /// allows ([`ppds_raytrace::pager::min_budget`]).
 ///
@@ -754,12 +756,23 @@ pub fn plan_vm<W: Scalar>(
                     }
                 }
             }
-            match worst {
-                Some((owner, words, at, cache)) => pages(format!(
+            // Else the worker whose cache cannot hold all the others' memories at once
+            // (a pixel whose rays cross every space would empty it again and again).
+            let all = needs.iter().map(|n| n.permanent_words).sum::<u64>();
+            let crowded = needs
+                .iter()
+                .map(|a| (a.node, all - a.permanent_words, a.cache_words))
+                .filter(|&(_, others, cache)| others > cache)
+                .max_by_key(|&(_, others, cache)| others - cache);
+            match (worst, crowded) {
+                (Some((owner, words, at, cache)), _) => pages(format!(
                     "node {owner}'s permanent memory ({words} words) is larger than node {at}'s cache ({cache} words), so a whole-memory transfer cannot fit (force either with --vm)"
                 )),
-                None => VmPlan::whole(
-                    "every worker's permanent memory fits every other worker's cache",
+                (None, Some((at, others, cache))) => pages(format!(
+                    "the other workers' permanent memories ({others} words) do not fit node {at}'s cache ({cache} words) at once, so a pixel whose rays cross their spaces cannot have them all (force either with --vm)"
+                )),
+                (None, None) => VmPlan::whole(
+                    "every worker's cache holds all the other workers' permanent memories",
                 ),
             }
         }

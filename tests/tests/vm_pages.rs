@@ -176,6 +176,12 @@ fn the_run_picks_whole_memories_unless_one_cannot_fit_a_cache() {
         );
     }
     eprintln!("balls-4: {}", plan.describe());
+    // balls-4 on 8 workers (a 3×3 grid): each memory fits a cache, all of them do not.
+    let grid = run::topology_for_workers(8).unwrap();
+    let plan8 = run::plan_vm::<F40>(&b4, &grid, &opts).unwrap();
+    assert_eq!(plan8.vm, Vm::Pages, "{}", plan8.reason);
+    assert!(plan8.reason.contains("at once"), "{}", plan8.reason);
+    eprintln!("balls-4 on 8 workers: {}", plan8.describe());
     // Forced either way.
     let whole = RunOptions {
         vm: Some(Vm::Whole),
