@@ -482,3 +482,56 @@ fn balls_4_with_pages_of_two_budgets_gives_the_same_pixels_through_many_eviction
 fn balls_4_at_64x48_on_the_ppds_with_pages() {
     balls_4_on_the_ppds((64, 48));
 }
+
+#[test]
+fn pages_stream_across_multi_hop_routes_and_give_the_ppds_frame_on_8_workers() {
+    // balls-4 on 8 workers (a 3×3 grid, root in a corner): pages cross up to three
+    // nodes in landing-buffer packets; the frame is the PPDS's.
+    const SIZE: (u32, u32) = (16, 12);
+    let scene = balls_file(4);
+    let ppds = render(scene.clone(), 3, SIZE, Some(Vm::Pages), None);
+    let grid = render(scene, 8, SIZE, None, None);
+    assert_eq!(grid.report.run.vm, "pages", "{}", grid.report.run.vm_reason);
+    let busy = grid
+        .report
+        .totals
+        .nodes
+        .iter()
+        .filter(|n| n.pixels > 0)
+        .count();
+    assert!(busy >= 6, "only {busy} of 8 workers traced");
+    assert!(
+        ppds.frames[0].image == grid.frames[0].image,
+        "8 workers with pages give another frame than the PPDS"
+    );
+    let (pr, pw, _, rt) = vm_figures(&grid);
+    eprintln!(
+        "balls-4 {}x{} on 8 workers: {:.3} s emulated, {pr} pages ({pw} words), {rt} retraced; the PPDS's frame",
+        SIZE.0,
+        SIZE.1,
+        grid.report.frames[0].seconds
+    );
+}
+
+#[test]
+fn an_animation_with_pages_gives_the_frames_of_whole_memories() {
+    // The caches are emptied between frames (the hierarchies are rebuilt); the page
+    // buffer stays at the top of the permanent arena with the animation tables.
+    let run3 = |vm| {
+        let opts = RunOptions {
+            scene: Some(scene_path("balls-2.nff")),
+            frames: Some(3),
+            size: Some((32, 24)),
+            keep_frames: true,
+            vm: Some(vm),
+            ..RunOptions::default()
+        };
+        run::run(&opts).unwrap_or_else(|e| panic!("{vm}: {e}"))
+    };
+    let (w, p) = (run3(Vm::Whole), run3(Vm::Pages));
+    assert_eq!(p.frames.len(), 3);
+    for (a, b) in w.frames.iter().zip(&p.frames) {
+        assert!(a.image == b.image, "frame {} differs", a.index);
+    }
+    assert!(vm_figures(&p).0 > 0);
+}
