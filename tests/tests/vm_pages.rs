@@ -477,10 +477,18 @@ fn balls_4_with_pages_of_two_budgets_gives_the_same_pixels_through_many_eviction
     eprintln!("balls-4 {}x{}: pages of 128 words {pa} requests {ra} retraced, of 512 {pb} requests {rb} retraced: same frame", SIZE.0, SIZE.1);
 }
 
+/// `PPDS_VM_SIZE=WxH` renders another size (the docs' larger figures).
 #[test]
 #[ignore = "the figures of docs/raytrace-firmware.md: a few seconds in a release build"]
 fn balls_4_at_64x48_on_the_ppds_with_pages() {
-    balls_4_on_the_ppds((64, 48));
+    let size = std::env::var("PPDS_VM_SIZE")
+        .ok()
+        .and_then(|v| {
+            let (w, h) = v.split_once('x')?;
+            Some((w.parse().ok()?, h.parse().ok()?))
+        })
+        .unwrap_or((64, 48));
+    balls_4_on_the_ppds(size);
 }
 
 #[test]

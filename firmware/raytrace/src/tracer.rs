@@ -17,6 +17,12 @@
 //! reproduces the thesis's shortcut instead (`Trace_a_ray`, Appendix B: remote spaces
 //! are searched only when the local one gives no hit).
 //!
+//! A remote space that is not in memory is a stand-in record ([`Kind::Remote`]); the
+//! search hands it to a [`Pager`]: the thesis's whole-memory
+//! virtual memory stops the search ([`Error::NeedSpace`]: the node fetches the memory
+//! and traces the pixel again), the page-granular one fetches the page it stands for
+//! and the search goes on in it (`crate::pager`).
+//!
 //! Shadow rays search every hierarchy and stop at the first object hit with
 //! `ε < t < dist` (MTV's `Shadow` ran the nearest-hit search with `maxdist = dist`;
 //! the answer, blocked or not, is the same).
