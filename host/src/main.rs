@@ -49,6 +49,67 @@ enum Command {
     /// Fit and test the communication cost models on sweep results (Equation 5 and the
     /// resource model), with charts.
     Model(ppds_host::model::cli::ModelArgs),
+    /// Write a generated scene as an NFF file: the SPD sphereflake ("balls") at any size
+    /// factor, for example the balls-4 workload of targets.md.
+    Scene(SceneArgs),
+}
+
+#[derive(Debug, Args)]
+struct SceneArgs {
+    #[command(subcommand)]
+    kind: SceneKind,
+}
+
+#[derive(Debug, Subcommand)]
+enum SceneKind {
+    /// The SPD sphereflake (Eric Haines's "balls"): size factor N has the sum of 9^k
+    /// spheres for k = 0..N (2: 91, 3: 820, 4: 7381) plus SPD's floor, lights and view.
+    ///
+    /// `ppds scene balls 4 --out balls-4.nff && ppds run balls-4.nff --size 64x48`
+    /// renders balls-4 on the PPDS (with page-granular virtual memory, which the run
+    /// chooses itself).
+    Balls {
+        /// The size factor (0 to 7).
+        #[arg(default_value_t = 4)]
+        size_factor: u32,
+        /// Write the file here instead of to standard output.
+        #[arg(long, short)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn scene_command(a: &SceneArgs) -> ExitCode {
+    let result = match &a.kind {
+        SceneKind::Balls { size_factor, out } => {
+            ppds_host::spd::balls_nff(*size_factor)
+                .map_err(|e| format!("balls: {e}"))
+                .and_then(|text| match out {
+                    Some(path) => std::fs::write(path, text.as_bytes())
+                        .map(|()| {
+                            eprintln!(
+                                "ppds: wrote {} ({} spheres, size factor {size_factor})",
+                                path.display(),
+                                ppds_host::spd::balls_sphere_count(*size_factor)
+                            )
+                        })
+                        .map_err(|e| format!("cannot write {}: {e}", path.display())),
+                    None => {
+                        let mut stdout = std::io::stdout().lock();
+                        stdout
+                            .write_all(text.as_bytes())
+                            .and_then(|()| stdout.flush())
+                            .map_err(|e| format!("cannot write the scene to standard output: {e}"))
+                    }
+                })
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ppds: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 /// The firmware's arithmetic.
@@ -547,6 +608,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => ppds_host::bench::command(a),
         Command::Chart(a) => ppds_host::chart::command(a),
         Command::Model(a) => ppds_host::model::cli::command(a),
+        Command::Scene(a) => scene_command(a),
     }
 }
 
@@ -569,6 +631,47 @@ mod tests {
     #[test]
     fn the_command_is_well_formed() {
         Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn scene_balls_writes_the_generator_output_and_refuses_bad_sizes() {
+        match parse(&["scene", "balls"]).unwrap().command {
+            Command::Scene(SceneArgs {
+                kind: SceneKind::Balls { size_factor, out },
+            }) => assert_eq!((size_factor, out), (4, None)),
+            other => panic!("{other:?}"),
+        }
+        let dir = std::env::temp_dir().join(format!("ppds-scene-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("balls-2.nff");
+        let a = SceneArgs {
+            kind: SceneKind::Balls {
+                size_factor: 2,
+                out: Some(path.clone()),
+            },
+        };
+        assert_eq!(scene_command(&a), ExitCode::SUCCESS);
+        // The file is the generator's text, the same as the committed scenes/balls-2.nff.
+        let written = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(written, ppds_host::spd::balls_nff(2).unwrap());
+        // A size factor above the generator's limit, and a path that cannot be written,
+        // fail with an error, not a panic.
+        let too_big = SceneArgs {
+            kind: SceneKind::Balls {
+                size_factor: 8,
+                out: Some(dir.join("x.nff")),
+            },
+        };
+        assert_eq!(scene_command(&too_big), ExitCode::FAILURE);
+        let unwritable = SceneArgs {
+            kind: SceneKind::Balls {
+                size_factor: 1,
+                out: Some(dir.join("no-such-dir").join("x.nff")),
+            },
+        };
+        assert_eq!(scene_command(&unwritable), ExitCode::FAILURE);
+        assert!(parse(&["scene", "balls", "x"]).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
