@@ -80,28 +80,26 @@ enum SceneKind {
 
 fn scene_command(a: &SceneArgs) -> ExitCode {
     let result = match &a.kind {
-        SceneKind::Balls { size_factor, out } => {
-            ppds_host::spd::balls_nff(*size_factor)
-                .map_err(|e| format!("balls: {e}"))
-                .and_then(|text| match out {
-                    Some(path) => std::fs::write(path, text.as_bytes())
-                        .map(|()| {
-                            eprintln!(
-                                "ppds: wrote {} ({} spheres, size factor {size_factor})",
-                                path.display(),
-                                ppds_host::spd::balls_sphere_count(*size_factor)
-                            )
-                        })
-                        .map_err(|e| format!("cannot write {}: {e}", path.display())),
-                    None => {
-                        let mut stdout = std::io::stdout().lock();
-                        stdout
-                            .write_all(text.as_bytes())
-                            .and_then(|()| stdout.flush())
-                            .map_err(|e| format!("cannot write the scene to standard output: {e}"))
-                    }
-                })
-        }
+        SceneKind::Balls { size_factor, out } => ppds_host::spd::balls_nff(*size_factor)
+            .map_err(|e| format!("balls: {e}"))
+            .and_then(|text| match out {
+                Some(path) => std::fs::write(path, text.as_bytes())
+                    .map(|()| {
+                        eprintln!(
+                            "ppds: wrote {} ({} spheres, size factor {size_factor})",
+                            path.display(),
+                            ppds_host::spd::balls_sphere_count(*size_factor)
+                        )
+                    })
+                    .map_err(|e| format!("cannot write {}: {e}", path.display())),
+                None => {
+                    let mut stdout = std::io::stdout().lock();
+                    stdout
+                        .write_all(text.as_bytes())
+                        .and_then(|()| stdout.flush())
+                        .map_err(|e| format!("cannot write the scene to standard output: {e}"))
+                }
+            }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
