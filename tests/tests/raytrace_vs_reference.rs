@@ -12,10 +12,8 @@
 //! Run with `--nocapture` to see the figures, the emulated cycles and the host time.
 
 use c40::cost::Overhead;
-use c40::machine::Handler;
 use c40::memmap::{Addr, LOCAL_SRAM_BASE};
-use c40::regs::{Die, Iie, Iif, St};
-use c40::{Machine, Meter, Metered, Scalar, F40};
+use c40::{Meter, Metered, Scalar, F40};
 use ppds_host::image::{Image, PixelFormat as HostFormat};
 use ppds_host::reference;
 use ppds_host::scene::{Scene as HostScene, Shape as HostShape};
@@ -65,82 +63,8 @@ struct Cycles {
 }
 
 /// A node's memory as a flat word array, counting cycles (1 per access plus the
-/// overhead entries). Accesses outside it fail the test.
-struct Flat {
-    base: Addr,
-    mem: Vec<u32>,
-    cycles: u64,
-    /// Memory accesses.
-    accesses: u64,
-    /// Cycles charged per `Overhead` entry (index in `Overhead::ALL`).
-    overhead: Vec<u64>,
-}
-
-impl Flat {
-    fn new(base: Addr, words: usize) -> Flat {
-        Flat {
-            base,
-            mem: vec![0; words],
-            cycles: 0,
-            accesses: 0,
-            overhead: vec![0; Overhead::ALL.len()],
-        }
-    }
-    fn slot(&self, addr: Addr) -> usize {
-        let i = addr.wrapping_sub(self.base) as usize;
-        assert!(i < self.mem.len(), "access outside memory: {addr:#010x}");
-        i
-    }
-}
-
-impl Machine for Flat {
-    fn read(&mut self, addr: Addr) -> u32 {
-        self.cycles += 1;
-        self.accesses += 1;
-        self.mem[self.slot(addr)]
-    }
-    fn write(&mut self, addr: Addr, value: u32) {
-        self.cycles += 1;
-        self.accesses += 1;
-        let i = self.slot(addr);
-        self.mem[i] = value;
-    }
-    fn charge(&mut self, cost: Overhead) {
-        self.cycles += cost.cycles() as u64;
-        if let Some(i) = Overhead::ALL.iter().position(|&o| o == cost) {
-            self.overhead[i] += cost.cycles() as u64;
-        }
-    }
-    fn st(&mut self) -> St {
-        St::default()
-    }
-    fn set_st(&mut self, _: St) {}
-    fn iie(&mut self) -> Iie {
-        Iie::default()
-    }
-    fn set_iie(&mut self, _: Iie) {}
-    fn iif(&mut self) -> Iif {
-        Iif::default()
-    }
-    fn set_iif(&mut self, _: Iif) {}
-    fn die(&mut self) -> Die {
-        Die::default()
-    }
-    fn set_die(&mut self, _: Die) {}
-    fn ivtp(&mut self) -> Addr {
-        0
-    }
-    fn set_ivtp(&mut self, _: Addr) {}
-    fn tvtp(&mut self) -> Addr {
-        0
-    }
-    fn set_tvtp(&mut self, _: Addr) {}
-    fn idle(&mut self) {}
-    fn install_handler(&mut self, _: u32, _: Handler<Self>) {}
-    fn fault(&mut self, reason: &'static str, value: u32) -> ! {
-        panic!("fault: {reason} ({value:#x})")
-    }
-}
+/// overhead entries; `c40::testing`). Accesses outside it fail the test.
+type Flat = c40::testing::FlatMachine;
 
 fn v<S: Scalar>(p: [f64; 3]) -> Vec3<S> {
     Vec3::from_f64(p[0], p[1], p[2])
@@ -385,8 +309,7 @@ fn compare<S: Scalar>(name: &str, hs: &HostScene, w: u32, h: u32, words: usize) 
         if k == 0 {
             let mut by: Vec<(u64, Overhead)> = Overhead::ALL
                 .iter()
-                .zip(&l.m.overhead)
-                .map(|(&o, &c)| (c, o))
+                .map(|&o| (l.m.overhead_cycles(o), o))
                 .filter(|&(c, _)| c > 0)
                 .collect();
             by.sort_by(|a, b| b.0.cmp(&a.0));

@@ -17,10 +17,7 @@
 //!
 //! Run with `--nocapture` to see the figures.
 
-use c40::cost::Overhead;
-use c40::machine::Handler;
 use c40::memmap::Addr;
-use c40::regs::{Die, Iie, Iif, St};
 use c40::{Machine, F40};
 use c40_sim::topology;
 use ppds_host::image::Image;
@@ -225,69 +222,16 @@ fn the_run_picks_whole_memories_unless_one_cannot_fit_a_cache() {
     ));
 }
 
-/// A node's memory as a flat word array (no time): enough for the page builder.
-struct Flat {
-    base: Addr,
-    mem: Vec<u32>,
-}
-
-impl Flat {
-    fn slot(&self, addr: Addr) -> usize {
-        let i = addr.wrapping_sub(self.base) as usize;
-        assert!(i < self.mem.len(), "access outside memory: {addr:#010x}");
-        i
-    }
-}
-
-impl Machine for Flat {
-    fn read(&mut self, addr: Addr) -> u32 {
-        self.mem[self.slot(addr)]
-    }
-    fn write(&mut self, addr: Addr, value: u32) {
-        let i = self.slot(addr);
-        self.mem[i] = value;
-    }
-    fn charge(&mut self, _: Overhead) {}
-    fn st(&mut self) -> St {
-        St::default()
-    }
-    fn set_st(&mut self, _: St) {}
-    fn iie(&mut self) -> Iie {
-        Iie::default()
-    }
-    fn set_iie(&mut self, _: Iie) {}
-    fn iif(&mut self) -> Iif {
-        Iif::default()
-    }
-    fn set_iif(&mut self, _: Iif) {}
-    fn die(&mut self) -> Die {
-        Die::default()
-    }
-    fn set_die(&mut self, _: Die) {}
-    fn ivtp(&mut self) -> Addr {
-        0
-    }
-    fn set_ivtp(&mut self, _: Addr) {}
-    fn tvtp(&mut self) -> Addr {
-        0
-    }
-    fn set_tvtp(&mut self, _: Addr) {}
-    fn idle(&mut self) {}
-    fn install_handler(&mut self, _: u32, _: Handler<Self>) {}
-    fn fault(&mut self, reason: &'static str, value: u32) -> ! {
-        panic!("fault: {reason} ({value})")
-    }
-}
+/// A node's memory as a flat word array (no time, `c40::testing`): enough for the page
+/// builder.
+type Flat = c40::testing::FlatMachine;
 
 /// 200 spheres on a line in an arena at `BASE`, their hierarchy, and room for a page.
 const BASE: Addr = 0x1000;
 const OUT: Addr = 0x9000;
 
 fn owner_memory() -> (Flat, ppds_raytrace::Hierarchy, u32) {
-    let mut m = Flat {
-        base: BASE,
-        mem: vec![0; 0x10000],
-    };
+    let mut m = Flat::new(BASE, 0x10000);
     let mut arena = Arena::new(BASE, 0x6000);
     let mut objs = Vec::new();
     for i in 0..200u32 {

@@ -14,6 +14,7 @@
 //! | [`periph`] | register addresses and bit fields of the timers, comm ports and DMA channels |
 //! | [`machine`] | the [`Machine`](machine::Machine) trait: memory, control registers, IDLE, interrupt handlers, faults |
 //! | [`cost`] | the cycle cost of every operation and of control overhead, in one place |
+//! | `testing` | (feature `testing`) a [`Machine`] over a flat word array, for firmware unit tests |
 //!
 //! Sources are cited in each module: the C4x User's Guide (SPRU063) as summarised in
 //! `c40-facts.md`, and the thesis.
@@ -24,6 +25,9 @@
 #[cfg(test)]
 extern crate std;
 
+#[cfg(feature = "testing")]
+extern crate alloc;
+
 pub mod cost;
 pub mod float;
 pub mod machine;
@@ -32,6 +36,8 @@ pub mod periph;
 pub mod regs;
 pub mod rts;
 pub mod scalar;
+#[cfg(feature = "testing")]
+pub mod testing;
 
 pub use float::F40;
 pub use machine::Machine;

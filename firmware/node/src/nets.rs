@@ -265,63 +265,14 @@ impl Nets {
 mod tests {
     extern crate std;
     use super::*;
-    use c40::machine::Handler;
-    use c40::regs::{Die, Iie, Iif, St};
     use std::collections::BTreeSet;
-    use std::vec;
-    use std::vec::Vec;
 
-    struct Flat {
-        mem: Vec<u32>,
-        st: St,
-    }
-    impl Machine for Flat {
-        fn read(&mut self, a: Addr) -> u32 {
-            self.mem[a as usize]
-        }
-        fn write(&mut self, a: Addr, v: u32) {
-            self.mem[a as usize] = v;
-        }
-        fn charge(&mut self, _: Overhead) {}
-        fn st(&mut self) -> St {
-            self.st
-        }
-        fn set_st(&mut self, st: St) {
-            self.st = st;
-        }
-        fn iie(&mut self) -> Iie {
-            Iie::default()
-        }
-        fn set_iie(&mut self, _: Iie) {}
-        fn iif(&mut self) -> Iif {
-            Iif::default()
-        }
-        fn set_iif(&mut self, _: Iif) {}
-        fn die(&mut self) -> Die {
-            Die::default()
-        }
-        fn set_die(&mut self, _: Die) {}
-        fn ivtp(&mut self) -> Addr {
-            0
-        }
-        fn set_ivtp(&mut self, _: Addr) {}
-        fn tvtp(&mut self) -> Addr {
-            0
-        }
-        fn set_tvtp(&mut self, _: Addr) {}
-        fn idle(&mut self) {}
-        fn install_handler(&mut self, _: u32, _: Handler<Self>) {}
-        fn fault(&mut self, r: &'static str, v: u32) -> ! {
-            panic!("fault {r} {v}")
-        }
-    }
+    /// Flat test memory from address 0 (`c40::testing`).
+    type Flat = c40::testing::FlatMachine;
 
     #[test]
     fn entries_are_confirmed_dropped_and_kept_like_a_set() {
-        let mut m = Flat {
-            mem: vec![0; 1 + 2 * 64],
-            st: St::default(),
-        };
+        let mut m = Flat::new(0, 1 + 2 * 64);
         let nets = Nets {
             base: 1,
             slots: 64,
@@ -386,10 +337,7 @@ mod tests {
 
     #[test]
     fn remote_markers_last_one_frame() {
-        let mut m = Flat {
-            mem: vec![0; 1 + 2 * 16],
-            st: St::default(),
-        };
+        let mut m = Flat::new(0, 1 + 2 * 16);
         let nets = Nets {
             base: 1,
             slots: 16,
@@ -409,10 +357,7 @@ mod tests {
 
     #[test]
     fn a_full_table_loses_entries_without_failing() {
-        let mut m = Flat {
-            mem: vec![0; 1 + 2 * 8],
-            st: St::default(),
-        };
+        let mut m = Flat::new(0, 1 + 2 * 8);
         let nets = Nets {
             base: 1,
             slots: 8,

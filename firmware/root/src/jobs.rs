@@ -299,57 +299,10 @@ impl Jobs {
 mod tests {
     extern crate std;
     use super::*;
-    use c40::machine::Handler;
-    use c40::regs::{Die, Iie, Iif, St};
     use std::collections::BTreeSet;
-    use std::vec;
-    use std::vec::Vec;
 
-    /// Flat test memory from address 0.
-    struct Flat {
-        mem: Vec<u32>,
-        st: St,
-    }
-    impl Machine for Flat {
-        fn read(&mut self, a: Addr) -> u32 {
-            self.mem[a as usize]
-        }
-        fn write(&mut self, a: Addr, v: u32) {
-            self.mem[a as usize] = v;
-        }
-        fn charge(&mut self, _: Overhead) {}
-        fn st(&mut self) -> St {
-            self.st
-        }
-        fn set_st(&mut self, st: St) {
-            self.st = st;
-        }
-        fn iie(&mut self) -> Iie {
-            Iie::default()
-        }
-        fn set_iie(&mut self, _: Iie) {}
-        fn iif(&mut self) -> Iif {
-            Iif::default()
-        }
-        fn set_iif(&mut self, _: Iif) {}
-        fn die(&mut self) -> Die {
-            Die::default()
-        }
-        fn set_die(&mut self, _: Die) {}
-        fn ivtp(&mut self) -> Addr {
-            0
-        }
-        fn set_ivtp(&mut self, _: Addr) {}
-        fn tvtp(&mut self) -> Addr {
-            0
-        }
-        fn set_tvtp(&mut self, _: Addr) {}
-        fn idle(&mut self) {}
-        fn install_handler(&mut self, _: u32, _: Handler<Self>) {}
-        fn fault(&mut self, r: &'static str, v: u32) -> ! {
-            panic!("fault {r} {v}")
-        }
-    }
+    /// Flat test memory from address 0 (`c40::testing`).
+    type Flat = c40::testing::FlatMachine;
 
     fn jobs(cap: u32, work_cap: u32) -> (Flat, Jobs) {
         let j = Jobs {
@@ -361,13 +314,7 @@ mod tests {
             owners: 8,
         };
         let words = (j.cursors + j.owners) as usize;
-        (
-            Flat {
-                mem: vec![0; words],
-                st: St::default(),
-            },
-            j,
-        )
+        (Flat::new(0, words), j)
     }
 
     /// A small deterministic generator (xorshift).

@@ -1,141 +1,29 @@
 //! A flat-memory test machine and a small scene description for the crate's tests.
 #![allow(dead_code)]
 
-use c40::cost::Overhead;
-use c40::machine::Handler;
 use c40::memmap::{Addr, LOCAL_SRAM_BASE};
-use c40::regs::{Die, Iie, Iif, St};
-use c40::{Machine, Scalar};
+use c40::Scalar;
 use ppds_raytrace::*;
 
 /// Memory as a `Vec<u32>` from `base`; every charge counted per entry.
-pub struct Flat {
-    pub base: Addr,
-    pub mem: Vec<u32>,
-    /// Cycles: one per memory access plus the overhead entries.
-    pub cycles: u64,
-    pub charges: Vec<u64>,
-    /// When set, accesses outside memory read 0 and are ignored (for corruption tests)
-    /// instead of failing the test.
-    pub lenient: bool,
-    pub stray: u64,
-    st: St,
-    iie: Iie,
-    iif: Iif,
-    die: Die,
-    ivtp: Addr,
-    tvtp: Addr,
+/// The tests' machine: `c40::testing`'s flat word array, with cycle and overhead
+/// counters.
+pub use c40::testing::FlatMachine as Flat;
+
+/// What the ray tracer's tests add to the flat machine.
+pub trait FlatExt {
+    /// The node's local SRAM (64K words).
+    fn local() -> Self;
+    /// An arena over the whole memory.
+    fn arena(&self) -> Arena;
 }
 
-impl Flat {
-    /// The node's local SRAM (64K words).
-    pub fn local() -> Flat {
+impl FlatExt for Flat {
+    fn local() -> Flat {
         Flat::new(LOCAL_SRAM_BASE, 0x1_0000)
     }
-
-    pub fn new(base: Addr, words: usize) -> Flat {
-        Flat {
-            base,
-            mem: vec![0; words],
-            cycles: 0,
-            charges: vec![0; Overhead::ALL.len()],
-            lenient: false,
-            stray: 0,
-            st: St::default(),
-            iie: Iie::default(),
-            iif: Iif::default(),
-            die: Die::default(),
-            ivtp: 0,
-            tvtp: 0,
-        }
-    }
-
-    pub fn arena(&self) -> Arena {
+    fn arena(&self) -> Arena {
         Arena::new(self.base, self.mem.len() as u32)
-    }
-
-    pub fn count(&self, o: Overhead) -> u64 {
-        let i = Overhead::ALL.iter().position(|&x| x == o).unwrap();
-        self.charges[i]
-    }
-
-    pub fn words(&self, addr: Addr, n: usize) -> Vec<u32> {
-        let i = (addr - self.base) as usize;
-        self.mem[i..i + n].to_vec()
-    }
-
-    fn index(&mut self, addr: Addr) -> Option<usize> {
-        let i = addr.wrapping_sub(self.base) as usize;
-        if i < self.mem.len() {
-            Some(i)
-        } else if self.lenient {
-            self.stray += 1;
-            None
-        } else {
-            panic!("access outside test memory: {addr:#010x}")
-        }
-    }
-}
-
-impl Machine for Flat {
-    fn read(&mut self, addr: Addr) -> u32 {
-        self.cycles += 1;
-        match self.index(addr) {
-            Some(i) => self.mem[i],
-            None => 0,
-        }
-    }
-    fn write(&mut self, addr: Addr, value: u32) {
-        self.cycles += 1;
-        if let Some(i) = self.index(addr) {
-            self.mem[i] = value;
-        }
-    }
-    fn charge(&mut self, cost: Overhead) {
-        self.cycles += cost.cycles() as u64;
-        let i = Overhead::ALL.iter().position(|&x| x == cost).unwrap();
-        self.charges[i] += 1;
-    }
-    fn st(&mut self) -> St {
-        self.st
-    }
-    fn set_st(&mut self, st: St) {
-        self.st = st;
-    }
-    fn iie(&mut self) -> Iie {
-        self.iie
-    }
-    fn set_iie(&mut self, v: Iie) {
-        self.iie = v;
-    }
-    fn iif(&mut self) -> Iif {
-        self.iif
-    }
-    fn set_iif(&mut self, v: Iif) {
-        self.iif = v;
-    }
-    fn die(&mut self) -> Die {
-        self.die
-    }
-    fn set_die(&mut self, v: Die) {
-        self.die = v;
-    }
-    fn ivtp(&mut self) -> Addr {
-        self.ivtp
-    }
-    fn set_ivtp(&mut self, v: Addr) {
-        self.ivtp = v;
-    }
-    fn tvtp(&mut self) -> Addr {
-        self.tvtp
-    }
-    fn set_tvtp(&mut self, v: Addr) {
-        self.tvtp = v;
-    }
-    fn idle(&mut self) {}
-    fn install_handler(&mut self, _vector: u32, _handler: Handler<Self>) {}
-    fn fault(&mut self, reason: &'static str, value: u32) -> ! {
-        panic!("fault: {reason} ({value:#x})")
     }
 }
 
