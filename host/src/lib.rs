@@ -9,6 +9,7 @@ pub mod nff;
 pub mod pc;
 pub mod reference;
 pub mod report;
+pub mod routes;
 pub mod run;
 pub mod scene;
 pub mod spd;

@@ -1119,6 +1119,8 @@ pub fn net_configs(t: &Topology) -> Result<Vec<NetConfig>, RunError> {
             t.name()
         )));
     }
+    // Refuse a network whose routes can deadlock (rings) before anything runs.
+    crate::routes::check(t).map_err(RunError::Options)?;
     let routes = t.routes();
     let card = t.printer_port();
     Ok((0..n)

@@ -6,7 +6,8 @@
 //!   `ppds_protocol::mailbox::next_class`, no route needs a third class and the buffer
 //!   dependencies (a message in a landing buffer of one link waiting for one of the next
 //!   link, in its class) have no cycle. Checked here over the topologies the generators
-//!   make, from the emulator's own route tables.
+//!   make, from the emulator's own route tables (`ppds_host::routes`, which `ppds run`
+//!   also applies before a run: a ring is refused).
 //! * thesis-20 rendered on the 27-node grid with the root in the centre (the grid whose
 //!   routes are not monotone, and where most messages cross several nodes) is
 //!   bit-identical to the PPDS's 3-worker image: pixels do not depend on which node
@@ -15,104 +16,14 @@
 //! Run with `--nocapture` to see the figures.
 
 use c40_sim::topology::{self, Topology};
+use ppds_host::routes::{cycle, dependencies, Channel, Dependencies};
 use ppds_host::run::{self, RunOptions, RunSummary, ScalarKind};
-use ppds_protocol::mailbox::next_class;
-use std::collections::{HashMap, HashSet};
+use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 /// Tiny, so the test stays fast; every worker of the 27-node grid still gets pixels.
 const W: u32 = 32;
 const H: u32 = 24;
-
-/// A buffer: (node that sends, port it sends on, class).
-type Channel = (usize, u8, u32);
-
-/// Follows every route of `t` with the firmware's class rule; returns the dependency
-/// edges between buffers, or the route that needs a third class.
-fn dependencies(t: &Topology) -> Result<HashMap<Channel, HashSet<Channel>>, String> {
-    let routes = t.routes();
-    let n = t.node_count();
-    let mut edges: HashMap<Channel, HashSet<Channel>> = HashMap::new();
-    for s in 0..n {
-        for d in 0..n {
-            if s == d {
-                continue;
-            }
-            let mut at = s;
-            let mut prev: Option<Channel> = None;
-            let mut steps = 0;
-            while at != d {
-                let hop = routes
-                    .next_hop(at, d)
-                    .ok_or_else(|| format!("{}: no route {s} → {d} at {at}", t.name()))?;
-                let port = hop.port.index() as u8;
-                let class = match prev {
-                    None => 0,
-                    Some((_, p, c)) => next_class(c, p, port).ok_or_else(|| {
-                        format!("{}: route {s} → {d} turns back twice (at {at})", t.name())
-                    })?,
-                };
-                let ch = (at, port, class);
-                if let Some(p) = prev {
-                    edges.entry(p).or_default().insert(ch);
-                }
-                prev = Some(ch);
-                at = hop.node;
-                steps += 1;
-                assert!(steps <= n, "route {s} → {d} loops");
-            }
-        }
-    }
-    Ok(edges)
-}
-
-/// A cycle of the dependency graph, if it has one.
-fn cycle(edges: &HashMap<Channel, HashSet<Channel>>) -> Option<Vec<Channel>> {
-    // Iterative depth-first search with colours (0 new, 1 on the stack, 2 done).
-    let mut colour: HashMap<Channel, u8> = HashMap::new();
-    let mut nodes: Vec<Channel> = edges.keys().copied().collect();
-    nodes.sort();
-    for &start in &nodes {
-        if colour.contains_key(&start) {
-            continue;
-        }
-        let mut stack: Vec<(Channel, Vec<Channel>)> = vec![(start, sorted(edges, start))];
-        colour.insert(start, 1);
-        while let Some((node, next)) = stack.last_mut() {
-            let node = *node;
-            match next.pop() {
-                Some(v) => match colour.get(&v) {
-                    Some(1) => {
-                        let mut c: Vec<Channel> = stack.iter().map(|(n, _)| *n).collect();
-                        let i = c.iter().position(|&x| x == v).unwrap();
-                        c.drain(..i);
-                        c.push(v);
-                        return Some(c);
-                    }
-                    Some(_) => {}
-                    None => {
-                        colour.insert(v, 1);
-                        stack.push((v, sorted(edges, v)));
-                    }
-                },
-                None => {
-                    colour.insert(node, 2);
-                    stack.pop();
-                }
-            }
-        }
-    }
-    None
-}
-
-fn sorted(edges: &HashMap<Channel, HashSet<Channel>>, c: Channel) -> Vec<Channel> {
-    let mut v: Vec<Channel> = edges
-        .get(&c)
-        .map(|s| s.iter().copied().collect())
-        .unwrap_or_default();
-    v.sort();
-    v
-}
 
 #[test]
 fn the_generators_networks_need_two_buffer_classes_at_most_and_have_no_buffer_cycle() {
@@ -143,7 +54,7 @@ fn the_cycle_check_finds_the_cycle_of_a_ring_and_of_the_centre_grid_without_clas
     let ring = topology::generate("ring-8").unwrap();
     assert!(cycle(&dependencies(&ring).unwrap()).is_some());
     let t = topology::generate("grid-3x3x3-centre").unwrap();
-    let one_class: HashMap<Channel, HashSet<Channel>> = dependencies(&t)
+    let one_class: Dependencies = dependencies(&t)
         .unwrap()
         .into_iter()
         .map(|((a, p, _), s)| {
@@ -153,9 +64,9 @@ fn the_cycle_check_finds_the_cycle_of_a_ring_and_of_the_centre_grid_without_clas
             )
         })
         .fold(
-            HashMap::new(),
-            |mut m, (k, s): (Channel, HashSet<Channel>)| {
-                m.entry(k).or_insert_with(HashSet::new).extend(s);
+            Dependencies::new(),
+            |mut m, (k, s): (Channel, BTreeSet<Channel>)| {
+                m.entry(k).or_default().extend(s);
                 m
             },
         );
