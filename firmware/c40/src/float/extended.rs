@@ -130,7 +130,7 @@ impl F40 {
     /// beyond the range, `MAX` or `MIN`; `±∞` likewise; NaN saturates by its sign bit (as
     /// FRIEEE does, facts §5.4); `±0` gives [`F40::ZERO`]. Below the least magnitude the
     /// result is the nearer of zero and the least value of that sign (ties to zero).
-    #[inline]
+    #[inline(always)]
     pub const fn from_f64(x: f64) -> F40 {
         from_f64_rounded(x, 31)
     }
@@ -139,7 +139,7 @@ impl F40 {
     /// to even; same saturation rules as [`F40::from_f64`]) as an extended value with the
     /// low 8 mantissa bits zero. This is what the TI C compiler puts in the constant
     /// pool for a `float` or `double` literal (TI C for the C4x makes both 32-bit).
-    #[inline]
+    #[inline(always)]
     pub const fn from_f64_single(x: f64) -> F40 {
         from_f64_rounded(x, 23)
     }
@@ -237,7 +237,10 @@ pub(crate) const fn parts(x: F40) -> (i64, i32) {
     (expand(x.man), x.exp as i32)
 }
 
-/// Nearest value with `frac_bits` fraction bits (23 or 31), ties to even.
+/// Nearest value with `frac_bits` fraction bits (23 or 31), ties to even. Always
+/// inlined: firmware converts mostly literal constants (`S::from_f64(1e-4)`), which then
+/// fold at compile time instead of being converted on every call.
+#[inline(always)]
 const fn from_f64_rounded(x: f64, frac_bits: u32) -> F40 {
     let bits = x.to_bits();
     let neg = bits >> 63 != 0;

@@ -107,7 +107,7 @@ impl Scalar for F40 {
     /// The nearest **single**-precision value, as an extended value: what the TI C
     /// compiler's constant pool holds (TI C makes `float` and `double` 32-bit).
     /// Note that the inherent [`F40::from_f64`] gives the nearest *extended* value.
-    #[inline]
+    #[inline(always)]
     fn from_f64(x: f64) -> F40 {
         F40::from_f64_single(x)
     }
