@@ -71,7 +71,7 @@ impl F40 {
     /// 2^−127 compare `Equal` (for instance 0 and 2^−127, since NEGF(2^−127)
     /// underflows). Outside that corner a fast integer comparison gives the same answer
     /// (proved in the tests against [`F40::cmpf_flags`]).
-    #[inline]
+    #[inline(always)]
     pub fn cmpf(self, other: F40) -> Ordering {
         if self.exp().max(other.exp()) < -96 {
             // The difference may underflow: ask the instruction itself.
@@ -94,7 +94,7 @@ impl F40 {
 impl PartialOrd for F40 {
     /// CMPF semantics ([`F40::cmpf`]); always `Some`. Note that `==` compares register
     /// bits, so two encodings of zero are `Equal` here but not `==`.
-    #[inline]
+    #[inline(always)]
     fn partial_cmp(&self, other: &F40) -> Option<Ordering> {
         Some(self.cmpf(*other))
     }
