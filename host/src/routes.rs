@@ -149,19 +149,9 @@ mod tests {
     use c40_sim::topology;
 
     #[test]
-    fn the_generators_networks_pass_and_rings_are_refused() {
-        for name in [
-            "ppds",
-            "line-5",
-            "grid-3x2-corner",
-            "grid-3x3-centre",
-            "grid-3x3x3-corner",
-            "grid-3x3x3-centre",
-            "grid-4x4x4-corner",
-        ] {
-            let t = topology::generate(name).unwrap();
-            check(&t).unwrap_or_else(|e| panic!("{e}"));
-        }
+    fn the_ppds_passes_and_a_ring_is_refused_by_name() {
+        // The generators' lines and grids: tests/tests/grid_render.rs.
+        check(&topology::generate("ppds").unwrap()).unwrap();
         let ring = topology::generate("ring-8").unwrap();
         let e = check(&ring).unwrap_err();
         assert!(e.contains("ring-8") && e.contains("deadlock"), "{e}");

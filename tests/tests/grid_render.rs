@@ -39,10 +39,8 @@ fn the_generators_networks_need_two_buffer_classes_at_most_and_have_no_buffer_cy
         "grid-5x5x5-centre",
     ] {
         let t = topology::generate(name).unwrap();
-        let edges = dependencies(&t).unwrap_or_else(|e| panic!("{e}"));
-        if let Some(c) = cycle(&edges) {
-            panic!("{name}: the buffers can wait in a circle: {c:?}");
-        }
+        // What `ppds run` applies before a run: dependencies, then a cycle search.
+        ppds_host::routes::check(&t).unwrap_or_else(|e| panic!("{e}"));
     }
 }
 

@@ -108,10 +108,6 @@ fn check_id(id: u32) -> Result<(), Error> {
 /// `[min, max]` per axis, widened (see the module docs).
 type Extents<S> = [[S; 2]; 3];
 
-fn widen<S: Scalar>(e: &mut Extents<S>) {
-    widen_axes(e);
-}
-
 /// A sphere's slab on one axis, `[c − r, c + r]` widened as every extent is
 /// ([`widen`]), then rounded to the stored single format: the words a record with
 /// stored extents had (STF truncation), so that a composite's stored union still
@@ -120,14 +116,14 @@ fn widen<S: Scalar>(e: &mut Extents<S>) {
 /// variable the compiler keeps in a register).
 pub fn sphere_slab<S: Scalar>(c: S, r: S) -> [S; 2] {
     let mut e = [[c - r, c + r]];
-    widen_axes(&mut e);
+    widen(&mut e);
     [
         S::from_words(e[0][0].to_words()),
         S::from_words(e[0][1].to_words()),
     ]
 }
 
-fn widen_axes<S: Scalar>(e: &mut [[S; 2]]) {
+fn widen<S: Scalar>(e: &mut [[S; 2]]) {
     let pad = S::from_f64(EXTENT_PAD);
     let rel = S::from_f64(EXTENT_PAD_REL);
     for axis in e.iter_mut() {

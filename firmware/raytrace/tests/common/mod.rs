@@ -1,7 +1,7 @@
 //! A flat-memory test machine and a small scene description for the crate's tests.
 #![allow(dead_code)]
 
-use c40::memmap::{Addr, LOCAL_SRAM_BASE};
+use c40::memmap::Addr;
 use c40::Scalar;
 use ppds_raytrace::*;
 
@@ -20,7 +20,7 @@ pub trait FlatExt {
 
 impl FlatExt for Flat {
     fn local() -> Flat {
-        Flat::new(LOCAL_SRAM_BASE, 0x1_0000)
+        Flat::local_sram()
     }
     fn arena(&self) -> Arena {
         Arena::new(self.base, self.mem.len() as u32)
