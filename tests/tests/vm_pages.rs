@@ -4,15 +4,15 @@
 //!
 //! * A pixel's value does not depend on which worker traced it nor on which pages were
 //!   cached: balls-3 on the PPDS with pages (the default budget, and the smallest budget
-//!   the scene allows, which needs many small pages and empties the cache often) is
+//!   the scene allows, which needs many small pages) is
 //!   bit-identical to whole memories and to one worker.
 //! * The run's choice: whole memories unless a whole remote memory cannot fit a cache
 //!   (balls-4 on the PPDS), what `--vm` forces, the budget's bounds.
 //! * A page request the owner cannot serve is an error value naming what and where
 //!   (the node turns it into a fault), never a panic.
-//! * balls-4 renders on the PPDS (32×24; the cache is emptied many times, and pages of
-//!   two budgets give the same pixels), within the project's PSNR bound of the reference
-//!   renderer; 64×48 for the record with
+//! * balls-4 renders on the PPDS (32×24; pages are evicted all along, pages of two
+//!   budgets give the same pixels, a search needing more pages than the cache holds is
+//!   a clean fault), within the project's PSNR bound of the reference renderer; 64×48 for the record with
 //!   `cargo test --release -p ppds-integration --test vm_pages -- --ignored --nocapture`.
 //!
 //! Run with `--nocapture` to see the figures.
@@ -403,22 +403,61 @@ fn balls_4_renders_on_the_ppds_with_pages() {
 
 #[test]
 fn balls_4_with_pages_of_two_budgets_gives_the_same_pixels_through_many_evictions() {
+    // A PPDS worker's cache holds 11,294-11,902 words with balls-4 (29-30 slots of
+    // 384-word pages, 88-90 of 128): every worker receives several caches' worth of
+    // pages, so pages are evicted all along, and no pixel is traced again.
     const SIZE: (u32, u32) = (16, 12);
+    const LARGEST_CACHE: u64 = 11_902;
     let scene = balls_file(4);
     let a = render(scene.clone(), 3, SIZE, Some(Vm::Pages), Some(128));
-    let b = render(scene, 3, SIZE, Some(Vm::Pages), Some(512));
+    let b = render(scene, 3, SIZE, Some(Vm::Pages), Some(384));
     let (pa, _, _, ra) = vm_figures(&a);
     let (pb, _, _, rb) = vm_figures(&b);
-    assert!(
-        ra > 0 && rb > 0,
-        "the cache was emptied (pixels retraced: {ra}, {rb})"
+    assert_eq!(
+        (ra, rb),
+        (0, 0),
+        "pixels traced again: evictions need no restart"
     );
+    for s in [&a, &b] {
+        for n in s.report.totals.nodes.iter().filter(|n| n.pixels > 0) {
+            assert!(
+                n.page_words > 2 * LARGEST_CACHE,
+                "a worker received {} page words: too few to have evicted",
+                n.page_words
+            );
+        }
+    }
     assert!(pa > pb);
     assert!(
         a.frames[0].image == b.frames[0].image,
-        "pages of 128 and 512 words give different pixels"
+        "pages of 128 and 384 words give different pixels"
     );
-    eprintln!("balls-4 {}x{}: pages of 128 words {pa} requests {ra} retraced, of 512 {pb} requests {rb} retraced: same frame", SIZE.0, SIZE.1);
+    eprintln!("balls-4 {}x{}: pages of 128 words {pa} requests, of 384 {pb} requests, no pixel retraced: same frame", SIZE.0, SIZE.1);
+}
+
+#[test]
+fn a_search_that_needs_more_pages_than_the_cache_holds_is_a_clean_fault() {
+    // Pages in use by the search being traced are never evicted; with 1024-word pages
+    // (10-11 slots) some primary ray's search needs more, and the worker stops with the
+    // fault naming it instead of evicting a page the search still holds.
+    let opts = RunOptions {
+        scene: Some(balls_file(4)),
+        workers: Some(3),
+        frames: Some(1),
+        size: Some((16, 12)),
+        scalar: ScalarKind::C40,
+        vm: Some(Vm::Pages),
+        page_words: Some(1024),
+        ..RunOptions::default()
+    };
+    let err = run::run(&opts)
+        .err()
+        .expect("the run must fail")
+        .to_string();
+    assert!(
+        err.contains("the cache cannot hold the pages one search needs"),
+        "{err}"
+    );
 }
 
 /// `PPDS_VM_SIZE=WxH` renders another size (the docs' larger figures).

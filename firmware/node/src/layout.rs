@@ -100,6 +100,9 @@ pub(crate) const G_PAGE_BUF: Addr = G + 60;
 pub(crate) const G_PAGE_NPENDING: Addr = G + 61;
 /// The requester to look at first next time (requests are served round robin).
 pub(crate) const G_PAGE_NEXT: Addr = G + 62;
+/// Searches begun with pages (the page cache's clock: a page entered by the current
+/// search is not evicted, `ppds_raytrace::pager::Slots`).
+pub(crate) const G_PAGE_CLOCK: Addr = G + 63;
 pub(crate) const PAGE_IDLE: u32 = 0;
 pub(crate) const PAGE_REQUESTED: u32 = 1;
 pub(crate) const PAGE_LOADED: u32 = 2;

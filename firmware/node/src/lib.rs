@@ -19,9 +19,10 @@
 //!
 //! With the page-granular virtual memory ([`Worker::with_pages`]; `docs/raytrace-firmware.md`,
 //! "Virtual memory") steps 4 and 5 go by pages instead: the search asks for the page of
-//! a remote hierarchy it reaches (REQPAGE), waits for it (PAGE) and goes on, the pixel
-//! traced again only when the cache had to be emptied; the owner builds each page into
-//! one buffer from its interrupt routine and streams it by DMA.
+//! a remote hierarchy it reaches (REQPAGE), waits for it (PAGE) and goes on, no pixel
+//! traced again: a full cache evicts the least recently entered pages that the current
+//! search is not in; the owner builds each page into one buffer from its interrupt
+//! routine and streams it by DMA.
 //!
 //! A pixel's value does not depend on which worker traced it: every ray is traced to its
 //! true nearest hit over all the spaces it reaches (the thesis's shortcut of searching
@@ -45,7 +46,7 @@ use ppds_protocol::mailbox::{
 };
 use ppds_protocol::net::note;
 use ppds_protocol::{Header, MsgType, NetConfig, HEADER_WORDS, MAX_NODES, PC};
-use ppds_raytrace::pager::Pager;
+use ppds_raytrace::pager::{slot, Pager, Slots};
 use ppds_raytrace::{
     build, pixel_word, store_remote, Arena, Camera, Error, Hierarchy, Options, PixelFormat, Scene,
     Search, Surface, Tracer, Vec3, MAX_LEVEL,
@@ -428,7 +429,16 @@ fn pop_pack<M: Machine>(m: &mut M) -> Option<[u32; 4]> {
 
 /// The spaces a ray may need, own first: for each other worker its cached memory if it
 /// is here, else its stand-in. Returns how many.
-fn spaces<M: Machine>(m: &mut M, net: &NetConfig, out: &mut [Hierarchy; MAX_NODES]) -> usize {
+///
+/// With pages (`paged`) always the stand-in: a root page is entered through the pager,
+/// which marks it in use by the search (a root page in the tracer's list could be
+/// evicted under it).
+fn spaces<M: Machine>(
+    m: &mut M,
+    net: &NetConfig,
+    paged: bool,
+    out: &mut [Hierarchy; MAX_NODES],
+) -> usize {
     let mut n = 0;
     out[n] = Hierarchy {
         base: m.read(G_OWN_BASE),
@@ -438,7 +448,7 @@ fn spaces<M: Machine>(m: &mut M, net: &NetConfig, out: &mut [Hierarchy; MAX_NODE
     for other in net.workers().filter(|&o| o != net.me) {
         m.charge(Overhead::LoopIteration);
         let e = CACHE_TABLE + other * CACHE_ENTRY;
-        out[n] = if m.read(e) == CACHE_LOADED {
+        out[n] = if !paged && m.read(e) == CACHE_LOADED {
             Hierarchy {
                 base: m.read(e + 1),
                 root: m.read(e + 2),
@@ -486,7 +496,7 @@ fn trace_block<S: Scalar, M: Machine>(
                 m.write(scene.cache + i, 0);
             }
         }
-        let n = spaces(m, net, &mut list);
+        let n = spaces(m, net, pages != 0, &mut list);
         let mut tracer = match Tracer::<S>::new(m, scene, &list[..n], opts) {
             Ok(t) => t,
             Err(e) => fail(m, e),
@@ -504,6 +514,8 @@ fn trace_block<S: Scalar, M: Machine>(
                     net,
                     mb,
                     budget: pages,
+                    shadow: (scene.cache, scene.nlights * scene.max_level),
+                    clock: 0,
                     _s: PhantomData,
                 };
                 match observer.as_deref_mut() {
@@ -527,13 +539,9 @@ fn trace_block<S: Scalar, M: Machine>(
                     }
                     retries += 1;
                     if pages != 0 {
-                        // The cache was emptied for a page: the search's records are
-                        // gone. A pixel that empties it twice needs more than it holds.
-                        if retries > 1 {
-                            m.fault("the cache cannot hold the pages one pixel needs", owner);
-                        }
-                        m.annotate(note::RETRACE, 1);
-                        continue 'restart;
+                        // The page cache evicts instead (`NodePager`): it never asks for
+                        // a restart.
+                        m.fault("a page stand-in the page cache did not answer", owner);
                     }
                     if retries > 2 * net.nodes {
                         // Every memory this pixel needs cannot be in the cache at once.
@@ -635,17 +643,29 @@ fn serve<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, requester: u32) {
 /// when it pops a stand-in (`ppds_raytrace::pager`). A resident page is followed at
 /// once; an absent one is asked of its owner (REQPAGE) and waited for, interrupts
 /// running (this worker keeps serving the others' requests meanwhile), then followed:
-/// the search goes on where it was, no pixel restart. Only when the cache has no room
-/// for a page is it emptied (the thesis's policy, §4.4.2): then the search's records are
-/// gone and the pixel is traced again ([`Error::NeedSpace`]).
+/// the search goes on where it was, no pixel restart. The cache is a set of page slots
+/// ([`Slots`]): when none is left the least recently entered page goes, with the pages
+/// reached through it, never one the current search has entered (Green, Paddon and
+/// Lewis's LRU, thesis §4.3.4, by page instead of by object). A search that needs more
+/// pages than the cache holds is a fault: it would need them again on any retry.
 struct NodePager<'a, S> {
     net: &'a NetConfig,
     mb: &'a Mailbox,
     budget: u32,
+    /// The shadow cache (address, words): blockers in evicted pages are forgotten.
+    shadow: (Addr, u32),
+    /// The current search's number ([`G_PAGE_CLOCK`]).
+    clock: u32,
     _s: PhantomData<S>,
 }
 
 impl<S: Scalar, M: Machine> Pager<M> for NodePager<'_, S> {
+    fn search_begins(&mut self, m: &mut M) {
+        m.charge(Overhead::Bookkeeping);
+        self.clock = m.read(G_PAGE_CLOCK).wrapping_add(1);
+        m.write(G_PAGE_CLOCK, self.clock);
+    }
+
     fn page(&mut self, m: &mut M, stand_in: Addr) -> Result<Hierarchy, Error> {
         use ppds_raytrace::layout::obj;
         use ppds_raytrace::pager::stand_in as si;
@@ -664,48 +684,62 @@ impl<S: Scalar, M: Machine> Pager<M> for NodePager<'_, S> {
         let e = CACHE_TABLE + owner * CACHE_ENTRY;
         let top_level = stand_in == m.read(e + 3).wrapping_add(m.read(e + 4));
         m.charge(Overhead::Branch);
-        let remote = if top_level {
+        let (remote, link) = if top_level {
             if m.read(e) == CACHE_LOADED {
+                let base = m.read(e + 1);
+                Slots::touch(m, base, self.clock);
                 return Ok(Hierarchy {
-                    base: m.read(e + 1),
+                    base,
                     root: m.read(e + 2),
                 });
             }
-            ppds_raytrace::pager::ROOT
+            (ppds_raytrace::pager::ROOT, e)
         } else {
             let base = m.read(stand_in + si::base(w));
             if base != 0 {
+                Slots::touch(m, base, self.clock);
                 return Ok(Hierarchy {
                     base,
                     root: m.read(stand_in + si::root(w)),
                 });
             }
-            m.read(stand_in + si::remote(w))
+            (m.read(stand_in + si::remote(w)), stand_in + si::base(w))
         };
-        // Room for a page of the budget's size at the top of the cache, or the cache
-        // emptied.
-        let base = m.read(G_CACHE_BASE);
-        let top = m.read(G_CACHE_TOP);
-        let end = m.read(G_CACHE_END);
-        if top.saturating_add(self.budget) > end {
-            if base.saturating_add(self.budget) > end {
-                m.fault(
-                    "the cache is smaller than one page (words free)",
-                    end.saturating_sub(base),
-                );
-            }
-            for node in 0..self.net.nodes {
-                m.charge(Overhead::LoopIteration);
-                m.write(CACHE_TABLE + node * CACHE_ENTRY, CACHE_EMPTY);
-            }
-            m.write(G_CACHE_TOP, base);
-            let ev = m.read(G_EVICTIONS);
-            m.write(G_EVICTIONS, ev + 1);
-            return Err(Error::NeedSpace {
-                space: owner,
-                owner,
-            });
+        let mut slots = Slots {
+            base: m.read(G_CACHE_BASE),
+            top: m.read(G_CACHE_TOP),
+            end: m.read(G_CACHE_END),
+            size: slot::HEADER + self.budget,
+        };
+        if slots.base.saturating_add(slots.size) > slots.end {
+            m.fault(
+                "the cache is smaller than one page (words free)",
+                slots.end.saturating_sub(slots.base),
+            );
         }
+        // The slot of the page holding the stand-in: the new page dies with it.
+        let up = if top_level {
+            0
+        } else {
+            match slots.containing(m, stand_in) {
+                Some(s) => s,
+                None => {
+                    return Err(Error::BadRecord {
+                        addr: stand_in,
+                        word: owner,
+                        what: "a page stand-in outside the page cache",
+                    })
+                }
+            }
+        };
+        let Some(s) = slots.claim(m, self.clock, link, up, self.shadow) else {
+            m.fault(
+                "the cache cannot hold the pages one search needs (pages)",
+                (slots.top - slots.base) / slots.size,
+            )
+        };
+        m.write(G_CACHE_TOP, slots.top);
+        let top = s + slot::HEADER;
         m.write(G_PAGE_DEST, top);
         m.write(G_PAGE_OWNER, owner);
         m.write(G_PAGE_STATE, PAGE_REQUESTED);
@@ -722,7 +756,6 @@ impl<S: Scalar, M: Machine> Pager<M> for NodePager<'_, S> {
         m.write(G_PAGE_STATE, PAGE_IDLE);
         let n = m.read(G_PAGE_N);
         let root = m.read(G_PAGE_ROOT);
-        m.write(G_CACHE_TOP, top + n);
         m.annotate(note::PAGE_IN, n);
         if top_level {
             m.write(e + 1, top);

@@ -27,6 +27,11 @@
 //!   have had). Records are copied word for word, so a ray meets the same `t`s and ids as
 //!   in the owner's memory: the nearest hit, and a pixel, do not depend on which pages
 //!   are cached.
+//! * The node keeps the pages in **slots** ([`Slots`]) and evicts the least recently
+//!   entered page when none is free, never one the current search has entered
+//!   ([`Pager::search_begins`] starts a search); evicting a page resets the word that
+//!   links to it and evicts the pages reached through it, so no stand-in keeps the base
+//!   of a reused slot.
 //!
 //! [`NoPager`] is the thesis's whole-memory virtual memory: a stand-in means "this
 //! space's memory is not here" ([`Error::NeedSpace`]), and the node fetches the whole
@@ -88,6 +93,10 @@ pub const fn min_budget(w: u32, largest_record: u32) -> u32 {
 
 /// Called by the search when it pops a [`Kind::Remote`] record.
 pub trait Pager<M: Machine> {
+    /// A search begins: the pages it enters from now on are in use until the next one
+    /// begins ([`Slots::claim`] never evicts them). Nothing for whole memories.
+    #[inline(always)]
+    fn search_begins(&mut self, _m: &mut M) {}
     /// The hierarchy of what the stand-in at `stand_in` stands for, in memory now
     /// (fetched first if need be), or an error: [`Error::NeedSpace`] when the pixel must
     /// be traced again (the records the search holds are gone).
@@ -302,4 +311,184 @@ pub fn build_page<S: Scalar, M: Machine>(
         records: t.n as u32,
         stand_ins,
     })
+}
+
+/// A slot's header: the words before its page ([`Slots`]).
+pub mod slot {
+    /// [`FREE`], [`USED`] or [`DYING`] (only while [`super::Slots::evict`] runs).
+    pub const STATE: u32 = 0;
+    /// The word that says the page is resident, set to 0 when it is evicted: the
+    /// resident-base word of the stand-in it was fetched for, or the state word of the
+    /// owner's cache-table entry for a root page (0 is `CACHE_EMPTY` there).
+    pub const LINK: u32 = 1;
+    /// The slot holding [`LINK`] (0: the link is outside the cache).
+    pub const UP: u32 = 2;
+    /// The search that last entered the page ([`super::Slots::touch`]).
+    pub const STAMP: u32 = 3;
+    /// Words before the page.
+    pub const HEADER: u32 = 4;
+    /// [`STATE`]: no page (evicted; reused before a new slot is made below `end`).
+    pub const FREE: u32 = 0;
+    /// [`STATE`]: a resident page.
+    pub const USED: u32 = 1;
+    /// [`STATE`]: being evicted.
+    pub const DYING: u32 = 2;
+}
+
+/// The cache of resident pages: slots of [`slot::HEADER`] + budget words laid out from
+/// `base`; the slots below `top` exist, those up to `end` may be made. Pages link to
+/// each other (a stand-in in one page holds the resident base of another), so a page
+/// is evicted together with every page reached through it, and the word that links to
+/// it is reset: no resident base ever points at a reused slot (`docs/raytrace-firmware.md`,
+/// "Virtual memory").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Slots {
+    /// The first slot.
+    pub base: Addr,
+    /// One past the last slot made.
+    pub top: Addr,
+    /// One past the last word the cache may use.
+    pub end: Addr,
+    /// Words of a slot: [`slot::HEADER`] + the page budget.
+    pub size: u32,
+}
+
+impl Slots {
+    /// Marks the page at `page` (a page's base, as a stand-in or the cache table holds
+    /// it) in use by the search `clock`.
+    /// One STI with a displacement (`STI R0,*-AR0(1)`), charged as the store it is.
+    #[inline]
+    pub fn touch<M: Machine>(m: &mut M, page: Addr, clock: u32) {
+        m.write(page.wrapping_sub(slot::HEADER) + slot::STAMP, clock);
+    }
+
+    /// The existing slot whose page holds the word at `addr`, if any.
+    pub fn containing<M: Machine>(&self, m: &mut M, addr: Addr) -> Option<Addr> {
+        m.charge(Overhead::Call);
+        let mut s = self.base;
+        while s.saturating_add(self.size) <= self.top {
+            // The loop step and the two bound tests.
+            m.charge(Overhead::LoopIteration);
+            m.charge(Overhead::Branch);
+            m.charge(Overhead::Branch);
+            if addr >= s + slot::HEADER && addr < s + self.size {
+                return Some(s);
+            }
+            s += self.size;
+        }
+        None
+    }
+
+    /// A slot for a new page, its header written (used, linked from `link` in slot `up`,
+    /// entered by search `clock`): a new slot while there is room below `end` (`top`
+    /// moves up), else a free one, else the least recently entered page's, evicted
+    /// ([`Slots::evict`]) — never one entered by the search `clock`, which may hold its
+    /// records. `None` when every slot is in use by this search (it needs more pages
+    /// than the cache holds). `shadow` is the shadow cache (address, words): blockers in
+    /// evicted pages are forgotten.
+    pub fn claim<M: Machine>(
+        &mut self,
+        m: &mut M,
+        clock: u32,
+        link: Addr,
+        up: Addr,
+        shadow: (Addr, u32),
+    ) -> Option<Addr> {
+        m.charge(Overhead::Call);
+        let s = if self.top.saturating_add(self.size) <= self.end {
+            let s = self.top;
+            self.top += self.size;
+            s
+        } else {
+            // One pass: the first free slot, else the oldest stamp not this search's.
+            let mut victim: Option<(Addr, u32)> = None;
+            let mut free = None;
+            let mut s = self.base;
+            while s.saturating_add(self.size) <= self.top {
+                // Per slot: the loop step (ADDI size,AR0; CMPI; Bcond), the state test
+                // and the stamp test (CMPI and Bcond each; the header words are read
+                // with displacements, *+AR0(k), no address arithmetic).
+                m.charge(Overhead::LoopIteration);
+                m.charge(Overhead::Branch);
+                if m.read(s + slot::STATE) == slot::FREE {
+                    free = Some(s);
+                    break;
+                }
+                let stamp = m.read(s + slot::STAMP);
+                m.charge(Overhead::Branch);
+                if stamp != clock && victim.is_none_or(|(_, v)| stamp < v) {
+                    m.charge(Overhead::Bookkeeping);
+                    victim = Some((s, stamp));
+                }
+                s += self.size;
+            }
+            match (free, victim) {
+                (Some(s), _) => s,
+                (None, Some((s, _))) => {
+                    self.evict(m, s, shadow);
+                    s
+                }
+                (None, None) => return None,
+            }
+        };
+        m.write(s + slot::STATE, slot::USED);
+        m.write(s + slot::LINK, link);
+        m.write(s + slot::UP, up);
+        m.write(s + slot::STAMP, clock);
+        Some(s)
+    }
+
+    /// Evicts the page in slot `victim` and every page linked from a page evicted (they
+    /// can no longer be reached): each goes free, the link to `victim` is reset, and the
+    /// shadow cache's words pointing into them are cleared. Returns the pages evicted.
+    pub fn evict<M: Machine>(&self, m: &mut M, victim: Addr, shadow: (Addr, u32)) -> u32 {
+        m.charge(Overhead::Call);
+        m.write(victim + slot::STATE, slot::DYING);
+        let link = m.read(victim + slot::LINK);
+        m.write(link, 0);
+        // The pages below a dying one die too, level by level (a page's slot may lie
+        // below its parent's once slots are reused, so one pass is not enough).
+        loop {
+            let mut more = false;
+            let mut s = self.base;
+            while s.saturating_add(self.size) <= self.top {
+                m.charge(Overhead::LoopIteration);
+                m.charge(Overhead::Branch);
+                if m.read(s + slot::STATE) == slot::USED {
+                    let up = m.read(s + slot::UP);
+                    m.charge(Overhead::Branch);
+                    if up != 0 && m.read(up + slot::STATE) == slot::DYING {
+                        m.write(s + slot::STATE, slot::DYING);
+                        more = true;
+                    }
+                }
+                s += self.size;
+            }
+            if !more {
+                break;
+            }
+        }
+        let mut n = 0;
+        let mut s = self.base;
+        while s.saturating_add(self.size) <= self.top {
+            m.charge(Overhead::LoopIteration);
+            m.charge(Overhead::Branch);
+            if m.read(s + slot::STATE) == slot::DYING {
+                m.write(s + slot::STATE, slot::FREE);
+                n += 1;
+                for i in 0..shadow.1 {
+                    // The loop step and the two bound tests.
+                    m.charge(Overhead::LoopIteration);
+                    m.charge(Overhead::Branch);
+                    m.charge(Overhead::Branch);
+                    let b = m.read(shadow.0 + i);
+                    if b >= s && b < s + self.size {
+                        m.write(shadow.0 + i, 0);
+                    }
+                }
+            }
+            s += self.size;
+        }
+        n
+    }
 }

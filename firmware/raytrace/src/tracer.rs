@@ -351,6 +351,8 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         let w = layout::w::<S>();
         self.stats.searches += 1;
         m.charge(Overhead::RtIntersect);
+        // The pages this search enters stay resident until it ends (`crate::pager`).
+        pager.search_begins(m);
         let num = [ray.origin.x, ray.origin.y, ray.origin.z];
         let tiny = S::from_f64(1e-33);
         let one = S::one();
