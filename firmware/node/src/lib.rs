@@ -697,6 +697,25 @@ impl<S: Scalar, M: Machine> Pager<M> for NodePager<'_, S> {
         } else {
             let base = m.read(stand_in + si::base(w));
             if base != 0 {
+                // Only this pager writes a resident base, but the page holding the
+                // stand-in came over the network: a base that is not a used slot's page
+                // linked from this very stand-in is corrupt data, not a page (and the
+                // stamp below must not land anywhere else).
+                let hdr = base.wrapping_sub(slot::HEADER);
+                let link = stand_in + si::base(w);
+                m.charge(Overhead::Branch);
+                m.charge(Overhead::Branch);
+                m.charge(Overhead::Branch);
+                if hdr < m.read(G_CACHE_BASE)
+                    || base >= m.read(G_CACHE_TOP)
+                    || m.read(hdr + slot::LINK) != link
+                {
+                    return Err(Error::BadRecord {
+                        addr: stand_in,
+                        word: base,
+                        what: "a page stand-in whose resident base is not its page",
+                    });
+                }
                 Slots::touch(m, base, self.clock);
                 return Ok(Hierarchy {
                     base,
