@@ -439,7 +439,7 @@ fn balls_4_with_pages_of_two_budgets_gives_the_same_pixels_through_many_eviction
 #[test]
 fn a_search_that_needs_more_pages_than_the_cache_holds_is_a_clean_fault() {
     // Pages in use by the search being traced are never evicted; with 1024-word pages
-    // (10-11 slots) some primary ray's search needs more, and the worker stops with the
+    // (10-11 slots) some search of balls-4 needs more, and the worker stops with the
     // fault naming it instead of evicting a page the search still holds.
     let opts = RunOptions {
         scene: Some(balls_file(4)),
