@@ -29,12 +29,13 @@ pub mod links;
 
 use crate::commport::{End, FIFO_WORDS};
 use crate::device::{Device, DevicePort, Next};
-use crate::error::{Access, Blocked, Fault, NodeId, SimError, WaitReason};
+use crate::error::{Access, Blocked, Fault, NodeId, SimError};
 use crate::interconnect::Attach;
 use crate::memory::{GlobalSram, NodeMemory, Place};
 use crate::network::Program;
 use crate::node::dma::{DmaBus, DmaNote};
 use crate::node::NodeCore;
+use crate::sched::WaitCause;
 use crate::time::{Cycle, NEVER};
 use c40::cost::Overhead;
 use c40::machine::Handler;
@@ -63,8 +64,10 @@ enum FResume {
 enum FYield {
     /// Used its slice; still runnable.
     Slice,
-    /// Cannot progress until another node does something.
-    Blocked(WaitReason),
+    /// Cannot progress until another node does something. The cause is kept compact
+    /// (IIE and IIF, not the list of sources they enable) because a blocked node yields
+    /// once per round of the scheduler; the list is built only for a deadlock report.
+    Blocked(WaitCause),
     /// Stopped on an error.
     Stop(Box<SimError>),
 }
@@ -339,7 +342,7 @@ impl<'y> FunctionalMachine<'y> {
                 self.check_irq = true;
                 return v;
             }
-            self.yield_now(FYield::Blocked(WaitReason::InputFifo { port }));
+            self.yield_now(FYield::Blocked(WaitCause::Input(port)));
         }
     }
 
@@ -351,7 +354,7 @@ impl<'y> FunctionalMachine<'y> {
                 self.check_irq = true;
                 return;
             }
-            self.yield_now(FYield::Blocked(WaitReason::OutputFifo { port }));
+            self.yield_now(FYield::Blocked(WaitCause::Output(port)));
         }
     }
 
@@ -533,11 +536,11 @@ impl Machine for FunctionalMachine<'_> {
                 self.take_interrupts();
                 return;
             }
-            let reason = WaitReason::Idle {
-                enabled: self.core.enabled_sources(),
-                gie: true,
+            let cause = WaitCause::Idle {
+                iie: self.core.regs.iie.0,
+                iif: self.core.regs.iif.0,
             };
-            self.yield_now(FYield::Blocked(reason));
+            self.yield_now(FYield::Blocked(cause));
         }
     }
     fn install_handler(&mut self, vector: u32, handler: Handler<Self>) {
@@ -943,7 +946,7 @@ impl FunctionalNetwork {
 
     fn run_loop(&mut self) -> Result<(), SimError> {
         let n = self.coroutines.len();
-        let mut blocked: Vec<Option<WaitReason>> = vec![None; n];
+        let mut blocked: Vec<Option<WaitCause>> = vec![None; n];
         let mut idle_rounds = 0u32;
         loop {
             let mut alive = 0;
@@ -972,7 +975,7 @@ impl FunctionalNetwork {
                     Ok(CoroutineResult::Return(core)) => {
                         self.world.borrow_mut().finals[id] = Some(*core);
                         self.coroutines[id] = None;
-                        blocked[id] = Some(WaitReason::Finished);
+                        blocked[id] = None;
                         progressed = true;
                     }
                     Err(p) => {
@@ -1022,14 +1025,13 @@ impl FunctionalNetwork {
                 let blocked = blocked
                     .iter()
                     .enumerate()
-                    .filter_map(|(node, r)| {
-                        r.clone().map(|reason| Blocked {
+                    .filter_map(|(node, cause)| {
+                        cause.map(|cause| Blocked {
                             node,
                             time: calls[node],
-                            reason,
+                            reason: cause.reason(),
                         })
                     })
-                    .filter(|b| b.reason != WaitReason::Finished)
                     .collect();
                 return Err(SimError::Deadlock { time: 0, blocked });
             }

@@ -138,10 +138,6 @@ impl NodeCore {
         }
         None
     }
-    /// The enabled interrupt sources, for wait reports.
-    pub(crate) fn enabled_sources(&self) -> Vec<Interrupt> {
-        enabled_sources(self.regs.iie, self.regs.iif)
-    }
 }
 
 /// The interrupt sources `iie` and `iif` enable, for wait reports.
