@@ -120,6 +120,11 @@ pub struct Dma {
     pub(crate) notes: Vec<DmaNote>,
     /// Transfers done.
     pub transfers: u64,
+    /// The halves that are not stopped: bit `2n` for channel `n`'s primary (or unified)
+    /// half, bit `2n + 1` for its auxiliary half. Kept with every phase change, so that
+    /// the coprocessor's loop visits only running halves: it runs for every word a
+    /// channel moves, and most of the six channels are idle.
+    running: u16,
 }
 
 fn field(w: u32, f: (u32, u32)) -> u32 {
@@ -129,9 +134,24 @@ fn field(w: u32, f: (u32, u32)) -> u32 {
 impl Dma {
     /// Whether any channel half is running.
     pub fn active(&self) -> bool {
-        self.ch
-            .iter()
-            .any(|c| c.primary.phase != Phase::Stopped || c.aux.phase != Phase::Stopped)
+        self.running != 0
+    }
+
+    /// Brings channel `n`'s bits of [`running`](Self::running) up to date with its phases.
+    fn note_phases(&mut self, n: usize) {
+        let c = &self.ch[n];
+        let bits = (c.primary.phase != Phase::Stopped) as u16
+            | ((c.aux.phase != Phase::Stopped) as u16) << 1;
+        self.running = (self.running & !(0b11 << (2 * n))) | bits << (2 * n);
+    }
+
+    /// The half `aux` of channel `n`.
+    fn half(&self, n: usize, aux: bool) -> &Half {
+        if aux {
+            &self.ch[n].aux
+        } else {
+            &self.ch[n].primary
+        }
     }
 
     /// The cycle from which the coprocessor is free for its next access.
@@ -199,6 +219,7 @@ impl Dma {
         } else {
             c.aux = Half::default();
         }
+        self.note_phases(n as usize);
         if self.free_at < now {
             self.free_at = now;
         }
@@ -208,25 +229,18 @@ impl Dma {
     /// The earliest cycle at which some half can next act, or NEVER.
     pub(crate) fn next_action(&mut self, bus: &mut dyn DmaBus) -> Cycle {
         let mut t = NEVER;
-        for n in 0..CHANNELS as usize {
-            for aux in [false, true] {
-                let h = if aux {
-                    &self.ch[n].aux
-                } else {
-                    &self.ch[n].primary
-                };
-                if h.phase == Phase::Stopped {
-                    continue;
-                }
-                let at = match h.stalled {
-                    None => self.free_at,
-                    Some((input, p)) => match bus.ready_at(p, input) {
-                        Some(r) => r.max(self.free_at),
-                        None => NEVER,
-                    },
-                };
-                t = t.min(at);
-            }
+        let mut running = self.running;
+        while running != 0 {
+            let bit = running.trailing_zeros() as usize;
+            running &= running - 1;
+            let at = match self.half(bit / 2, bit % 2 == 1).stalled {
+                None => self.free_at,
+                Some((input, p)) => match bus.ready_at(p, input) {
+                    Some(r) => r.max(self.free_at),
+                    None => NEVER,
+                },
+            };
+            t = t.min(at);
         }
         t
     }
@@ -238,56 +252,47 @@ impl Dma {
         die: Die,
         bus: &mut dyn DmaBus,
     ) -> Result<(), Fault> {
+        const N: usize = CHANNELS as usize;
         let fixed = self.ch[0].regs[0] & ctrl::PRIORITY_MODE != 0;
         loop {
             let t = self.free_at;
-            if t > now || !self.active() {
+            if t > now || self.running == 0 {
                 return Ok(());
             }
             // Serve the first half (in priority order) that can act at `t`.
             let mut served = false;
             let first = if fixed { 0 } else { self.next };
-            for k in 0..CHANNELS as usize {
-                let n = (first + k) % CHANNELS as usize;
+            'channels: for k in 0..N {
+                let n = if first + k >= N {
+                    first + k - N
+                } else {
+                    first + k
+                };
+                let bits = (self.running >> (2 * n)) & 0b11;
                 for aux in [false, true] {
-                    let phase = if aux {
-                        self.ch[n].aux.phase
-                    } else {
-                        self.ch[n].primary.phase
-                    };
-                    if phase == Phase::Stopped {
+                    if bits & (1 << aux as u16) == 0 {
                         continue;
                     }
                     if let Some(cost) = self.step(n, aux, t, die, bus)? {
                         self.free_at = t + cost;
-                        self.next = (n + 1) % CHANNELS as usize;
+                        self.next = if n + 1 == N { 0 } else { n + 1 };
                         self.transfers += 1;
                         served = true;
-                        break;
+                        break 'channels;
                     }
-                }
-                if served {
-                    break;
                 }
             }
             if !served {
                 // Every running half is stalled: move the coprocessor on to the first
                 // cycle one of them can act at (if known and within `now`).
                 let mut wake = NEVER;
-                for n in 0..CHANNELS as usize {
-                    for aux in [false, true] {
-                        let h = if aux {
-                            &self.ch[n].aux
-                        } else {
-                            &self.ch[n].primary
-                        };
-                        if let (Phase::Stopped, _) | (_, None) = (h.phase, h.stalled) {
-                            continue;
-                        }
-                        if let Some((input, p)) = h.stalled {
-                            if let Some(r) = bus.ready_at(p, input) {
-                                wake = wake.min(r);
-                            }
+                let mut running = self.running;
+                while running != 0 {
+                    let bit = running.trailing_zeros() as usize;
+                    running &= running - 1;
+                    if let Some((input, p)) = self.half(bit / 2, bit % 2 == 1).stalled {
+                        if let Some(r) = bus.ready_at(p, input) {
+                            wake = wake.min(r);
                         }
                     }
                 }
@@ -511,6 +516,7 @@ impl Dma {
         } else {
             self.ch[n].primary = h;
         }
+        self.note_phases(n);
         Ok(result)
     }
 
