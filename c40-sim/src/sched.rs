@@ -55,15 +55,15 @@ impl Default for SimConfig {
     }
 }
 
-/// The default quantum: 2 000 H1 cycles (80 µs). On thesis-20 (frame 1, 640×480, three
-/// workers) quanta from one word time to 10 000 cycles give the same emulated frame time
-/// to the cycle, and 100 000 cycles 0.4 % more; the wall time falls to about a third of
-/// the reference's by 1 000 cycles and little after. 2 000 leaves a margin for
-/// interrupt-heavy animation frames, where a CPU that runs ahead takes interrupts up to
-/// a quantum late. The fidelity chart (`ppds bench`, `docs/results.md`) is the
-/// measurement behind this choice; the reference is [`WORD_TIME`]
+/// The default quantum: 100 000 H1 cycles (4 ms), the largest quantum whose per-frame
+/// time stays within 1 % of the reference on thesis-20 (architecture brief §2.3). Measured
+/// 2026-12-15 (`docs/execution-model.md`, "The default quantum"): 10 frames of full
+/// re-rendering differ from the reference by at most 0.093 %, 10 frames with coherence
+/// at speed 1 and 5 (interrupt-heavy: PIXLIST, job requests, LUXES) by at most 0.45 %;
+/// 300 000 cycles gives up to 1.49 % on the coherence frames. The fidelity chart
+/// (`ppds bench`, `docs/results.md`) re-measures it; the reference is [`WORD_TIME`]
 /// ([`SimConfig::reference`]).
-pub const DEFAULT_QUANTUM: Cycle = 2_000;
+pub const DEFAULT_QUANTUM: Cycle = 100_000;
 
 impl SimConfig {
     /// The reference fidelity setting: one comm-port word time.

@@ -163,12 +163,15 @@ fn a_move_across_two_node_spaces_is_kept_by_the_old_holder() {
     // large sphere behind A in its own memory first and never looks for A. Against the
     // frame rendered with A where it belongs (held by node 5): measured 9 pixels in the
     // full re-render; 0 with coherence (A's pixels are on node 3's job list, and node 3
-    // has A).
+    // has A). With local-first a pixel depends on the node that traced it, and which
+    // node takes which block depends on the timing of the job requests: these runs use
+    // the reference quantum (one word time), so the count is the exact timing's.
     let placed = {
         let scenes = frame_scenes(&c);
         let mut s = Config::new(scenes[1].clone(), W, H, 1, false, Motion::Script(vec![]));
         s.topology = grid_3x2();
         s.local_first = true;
+        s.quantum = Some(c40_sim::WORD_TIME);
         run(&s).frames.remove(0)
     };
     let mut lost = Vec::new();
@@ -183,6 +186,7 @@ fn a_move_across_two_node_spaces_is_kept_by_the_old_holder() {
         );
         cfg.topology = grid_3x2();
         cfg.local_first = true;
+        cfg.quantum = Some(c40_sim::WORD_TIME);
         let r = run(&cfg);
         lost.push(differ(&r.frames[1], &placed));
     }

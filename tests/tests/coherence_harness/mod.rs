@@ -73,6 +73,10 @@ pub struct Config {
     pub max_pixels: u32,
     /// The thesis's local-first search (START flag bit 1).
     pub local_first: bool,
+    /// The scheduler's quantum (`None`: the build's default). A run whose pixels depend
+    /// on which node traced a block (the local-first search) depends on the timing of
+    /// the job requests, and so on the quantum.
+    pub quantum: Option<u64>,
 }
 
 impl Config {
@@ -95,6 +99,7 @@ impl Config {
             threshold: None,
             max_pixels: 256,
             local_first: false,
+            quantum: None,
         }
     }
 }
@@ -333,7 +338,11 @@ fn stream(cfg: &Config) -> Vec<u32> {
 /// Runs the animation on the emulator.
 pub fn run(cfg: &Config) -> Run {
     let topo = &cfg.topology;
-    let mut net = Network::new(SimConfig::default().without_link_events());
+    let mut sim = SimConfig::default().without_link_events();
+    if let Some(q) = cfg.quantum {
+        sim = sim.with_quantum(q);
+    }
+    let mut net = Network::new(sim);
     for node in 0..topo.node_count() {
         let nc = net_config(topo, node);
         let map = c40::memmap::MemoryMap::PPDS;
