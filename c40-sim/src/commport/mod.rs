@@ -209,6 +209,27 @@ pub struct PortView {
 }
 
 impl PortView {
+    /// The comm-port interrupt these FIFO levels raise among those `bits` enables (the
+    /// port's four IIE bits: ICFULL, ICRDY, OCRDY, OCEMPTY, in vector order; facts §2.1:
+    /// levels, not latched flags). The first enabled level that is on wins: its vector
+    /// is the port's lowest that can fire.
+    pub(crate) fn level_interrupt(&self, port: u8, bits: u32) -> Option<c40::regs::Interrupt> {
+        use c40::regs::Interrupt;
+        let levels = [
+            (Interrupt::IcFull(port), self.input >= FIFO_WORDS),
+            (Interrupt::IcRdy(port), self.input > 0),
+            (Interrupt::OcRdy(port), self.output < FIFO_WORDS),
+            (Interrupt::OcEmpty(port), self.output == 0),
+        ];
+        levels
+            .into_iter()
+            .enumerate()
+            .find(|&(i, (_, on))| bits & (1 << i) != 0 && on)
+            .map(|(_, (irq, _))| irq)
+    }
+}
+
+impl PortView {
     /// The CPCR value of this view (facts §2.1: PORT DIR, ICH, OCH, levels).
     pub fn cpcr(&self) -> u32 {
         use c40::periph::commport::cpcr;

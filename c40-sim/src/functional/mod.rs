@@ -255,18 +255,9 @@ impl<'y> FunctionalMachine<'y> {
                 break;
             }
             let v = self.world.borrow_mut().port_view(self.id, port);
-            let levels = [
-                (Interrupt::IcFull(port), v.input >= FIFO_WORDS),
-                (Interrupt::IcRdy(port), v.input > 0),
-                (Interrupt::OcRdy(port), v.output < FIFO_WORDS),
-                (Interrupt::OcEmpty(port), v.output == 0),
-            ];
-            for (i, (irq, on)) in levels.into_iter().enumerate() {
-                if bits & (1 << i) != 0 && on {
-                    if best.is_none_or(|b| irq.vector() < b.vector()) {
-                        best = Some(irq);
-                    }
-                    break;
+            if let Some(irq) = v.level_interrupt(port, bits) {
+                if best.is_none_or(|b| irq.vector() < b.vector()) {
+                    best = Some(irq);
                 }
             }
         }

@@ -21,7 +21,7 @@ use c40::machine::Handler;
 use c40::memmap::{Addr, MapError, LOCAL_SRAM_BASE};
 use c40::periph::commport::PortReg;
 use c40::periph::PeripheralReg;
-use c40::regs::{Die, Iie, Iif, Interrupt, St};
+use c40::regs::{Die, Iie, Iif, Interrupt, RegisterFile, St};
 use c40::Machine;
 use corosensei::Yielder;
 use std::cell::RefCell;
@@ -366,19 +366,9 @@ impl<'y> SimMachine<'y> {
                 break;
             }
             let v = self.world.borrow_mut().port_view(self.id, port, self.now);
-            let full = crate::commport::FIFO_WORDS;
-            let levels = [
-                (Interrupt::IcFull(port), v.input >= full),
-                (Interrupt::IcRdy(port), v.input > 0),
-                (Interrupt::OcRdy(port), v.output < full),
-                (Interrupt::OcEmpty(port), v.output == 0),
-            ];
-            for (i, (irq, on)) in levels.into_iter().enumerate() {
-                if bits & (1 << i) != 0 && on {
-                    if best.is_none_or(|b| irq.vector() < b.vector()) {
-                        best = Some(irq);
-                    }
-                    break;
+            if let Some(irq) = v.level_interrupt(port, bits) {
+                if best.is_none_or(|b| irq.vector() < b.vector()) {
+                    best = Some(irq);
                 }
             }
         }
@@ -395,6 +385,24 @@ impl<'y> SimMachine<'y> {
             self.limit = cap;
             self.exact_until = self.exact_until.min(next_event.saturating_sub(1));
         }
+    }
+
+    /// A CPU register read (LDI from a control register: one cycle).
+    fn read_control<T>(&mut self, get: impl FnOnce(&RegisterFile) -> T) -> T {
+        self.enter();
+        self.spend(1);
+        self.leave();
+        get(&self.core.regs)
+    }
+
+    /// A CPU register write (one cycle); the change may enable an interrupt or a DMA
+    /// synchronisation, so the next call takes the slow path.
+    fn write_control(&mut self, set: impl FnOnce(&mut RegisterFile)) {
+        self.enter();
+        self.spend(1);
+        set(&mut self.core.regs);
+        self.resync_soon();
+        self.leave();
     }
 
     /// Forces the slow path at the next call (after a control-register change).
@@ -904,30 +912,16 @@ impl Machine for SimMachine<'_> {
     }
 
     fn st(&mut self) -> St {
-        self.enter();
-        self.spend(1);
-        self.leave();
-        self.core.regs.st
+        self.read_control(|r| r.st)
     }
     fn set_st(&mut self, st: St) {
-        self.enter();
-        self.spend(1);
-        self.core.regs.st = st;
-        self.resync_soon();
-        self.leave();
+        self.write_control(|r| r.st = st);
     }
     fn iie(&mut self) -> Iie {
-        self.enter();
-        self.spend(1);
-        self.leave();
-        self.core.regs.iie
+        self.read_control(|r| r.iie)
     }
     fn set_iie(&mut self, iie: Iie) {
-        self.enter();
-        self.spend(1);
-        self.core.regs.iie = iie;
-        self.resync_soon();
-        self.leave();
+        self.write_control(|r| r.iie = iie);
     }
     fn iif(&mut self) -> Iif {
         self.enter();
@@ -945,23 +939,13 @@ impl Machine for SimMachine<'_> {
         self.leave();
     }
     fn die(&mut self) -> Die {
-        self.enter();
-        self.spend(1);
-        self.leave();
-        self.core.regs.die
+        self.read_control(|r| r.die)
     }
     fn set_die(&mut self, die: Die) {
-        self.enter();
-        self.spend(1);
-        self.core.regs.die = die;
-        self.resync_soon();
-        self.leave();
+        self.write_control(|r| r.die = die);
     }
     fn ivtp(&mut self) -> Addr {
-        self.enter();
-        self.spend(1);
-        self.leave();
-        self.core.regs.ivtp
+        self.read_control(|r| r.ivtp)
     }
     fn set_ivtp(&mut self, ivtp: Addr) {
         self.enter();
@@ -971,10 +955,7 @@ impl Machine for SimMachine<'_> {
         self.leave();
     }
     fn tvtp(&mut self) -> Addr {
-        self.enter();
-        self.spend(1);
-        self.leave();
-        self.core.regs.tvtp
+        self.read_control(|r| r.tvtp)
     }
     fn set_tvtp(&mut self, tvtp: Addr) {
         self.enter();
