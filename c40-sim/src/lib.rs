@@ -49,5 +49,5 @@ pub use error::{Fault, NodeId, SimError, WaitReason};
 pub use meter::{SimMeter, C40};
 pub use network::{LinkReport, Network, NodeReport, Program, RunOutcome};
 pub use node::SimMachine;
-pub use sched::{SimConfig, WORD_TIME};
+pub use sched::{SimConfig, DEFAULT_QUANTUM, EXCHANGE_QUANTUM, WORD_TIME};
 pub use time::Cycle;

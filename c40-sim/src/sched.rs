@@ -56,14 +56,26 @@ impl Default for SimConfig {
 }
 
 /// The default quantum: 100 000 H1 cycles (4 ms), the largest quantum whose per-frame
-/// time stays within 1 % of the reference on thesis-20 (architecture brief §2.3). Measured
-/// 2026-12-15 (`docs/execution-model.md`, "The default quantum"): 10 frames of full
-/// re-rendering differ from the reference by at most 0.093 %, 10 frames with coherence
-/// at speed 1 and 5 (interrupt-heavy: PIXLIST, job requests, LUXES) by at most 0.45 %;
-/// 300 000 cycles gives up to 1.49 % on the coherence frames. The fidelity chart
-/// (`ppds bench`, `docs/results.md`) re-measures it; the reference is [`WORD_TIME`]
+/// time stays within 1 % of the reference (architecture brief §2.3) on the workloads of a
+/// fully connected network with whole-memory virtual memory: thesis-20 full frames
+/// (0.093 %), its coherence frames at speed 1 and 5 (0.45 %), 160 moving spheres with
+/// coherence (0.37 %), balls-3 (0.004 %); 300 000 gives 1.49 % on thesis-20's coherence
+/// frames. Firmware that waits on round trips through busy nodes' interrupt routines
+/// (page requests, messages forwarded by intermediate nodes) needs
+/// [`EXCHANGE_QUANTUM`]; `ppds run` chooses between the two per run. The measurements are
+/// in `docs/execution-model.md` ("The default quantum"); the fidelity chart (`ppds
+/// bench`, `docs/results.md`) re-measures thesis-20's; the reference is [`WORD_TIME`]
 /// ([`SimConfig::reference`]).
 pub const DEFAULT_QUANTUM: Cycle = 100_000;
+
+/// The quantum for firmware whose exchanges are answered by interrupt routines on nodes
+/// that are computing: 500 H1 cycles (20 µs). A node that runs ahead takes an interrupt
+/// up to a quantum late (`docs/execution-model.md`), and a worker that waits for a page,
+/// or a message forwarded hop by hop, waits that long at every exchange. Measured
+/// against the reference: balls-4 with pages at 64×48 is 0.38 % longer at 500, 1.29 %
+/// at 2 000, 39 % at 100 000; thesis-20 on a 3×3 grid (root and 8 workers) at 160×120 is within
+/// 0.48 % (full) and 0.70 % (coherence) at 500, 2.04 % and 0.80 % at 2 000.
+pub const EXCHANGE_QUANTUM: Cycle = 500;
 
 impl SimConfig {
     /// The reference fidelity setting: one comm-port word time.

@@ -542,6 +542,46 @@ pub trait Firmware {
     }
 }
 
+/// The scheduler's quantum of a run given no `--quantum`, and why (one line for the
+/// user): [`c40_sim::DEFAULT_QUANTUM`] when every node is linked to every other and the
+/// virtual memory moves whole memories, [`c40_sim::EXCHANGE_QUANTUM`] when workers wait
+/// on round trips through busy nodes — page requests, or messages forwarded hop by hop
+/// on a network that is not fully connected. Each is the largest quantum measured within
+/// 1 % of the reference on its kind of run (`docs/execution-model.md`, "The default
+/// quantum").
+pub fn plan_quantum(topology: &Topology, vm: &VmPlan) -> (Cycle, &'static str) {
+    if vm.vm == Vm::Pages {
+        return (
+            c40_sim::EXCHANGE_QUANTUM,
+            "pages: every page is a round trip answered by a busy worker's interrupt routine",
+        );
+    }
+    if !fully_connected(topology) {
+        return (
+            c40_sim::EXCHANGE_QUANTUM,
+            "messages are forwarded by the interrupt routines of intermediate nodes",
+        );
+    }
+    (
+        c40_sim::DEFAULT_QUANTUM,
+        "whole memories on a fully connected network",
+    )
+}
+
+/// Whether every pair of nodes shares a link (the PPDS: no message is forwarded).
+fn fully_connected(topology: &Topology) -> bool {
+    let n = topology.node_count();
+    let mut pairs: Vec<(usize, usize)> = topology
+        .links()
+        .iter()
+        .filter(|l| l.a.node != l.b.node)
+        .map(|l| (l.a.node.min(l.b.node), l.a.node.max(l.b.node)))
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
+    pairs.len() == n * n.saturating_sub(1) / 2
+}
+
 /// The project's root and worker firmware (`ppds-root`, `ppds-node`), computing in `T`
 /// and charged as the C40: `Thesis<F40>` is the C40 itself.
 pub struct Thesis<T>(PhantomData<fn() -> T>);
@@ -1487,6 +1527,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
             scalar: <F::Wire as Scalar>::NAME.to_string(),
             backend: Backend::Functional.name().to_string(),
             quantum: 0,
+            quantum_reason: "the functional backend has no time".to_string(),
             seed: opts.seed,
             width,
             height,
@@ -1524,7 +1565,13 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     }
 
     // The network.
-    let quantum = opts.quantum.unwrap_or(SimConfig::default().quantum);
+    let (quantum, quantum_reason) = match opts.quantum {
+        Some(q) => (q, "--quantum"),
+        None => plan_quantum(&topology, &vm),
+    };
+    if opts.progress {
+        eprintln!("ppds: quantum: {quantum} cycles ({quantum_reason})");
+    }
     let mut net = Network::new(
         SimConfig::default()
             .with_quantum(quantum)
@@ -1548,6 +1595,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
         scalar: <F::Wire as Scalar>::NAME.to_string(),
         backend: Backend::Timed.name().to_string(),
         quantum,
+        quantum_reason: quantum_reason.to_string(),
         seed: opts.seed,
         width,
         height,
@@ -1782,4 +1830,35 @@ fn card_stats_untimed(mut c: crate::pc::card::CardStats) -> crate::pc::card::Car
 /// The frames of a summary as images (a convenience for tests).
 pub fn images(s: &RunSummary) -> Vec<&Image> {
     s.frames.iter().map(|f| &f.image).collect()
+}
+
+#[cfg(test)]
+mod quantum_plan_tests {
+    use super::*;
+
+    #[test]
+    fn the_quantum_is_the_large_one_only_without_pages_or_forwarding() {
+        let whole = VmPlan::whole("test");
+        let pages = VmPlan {
+            vm: Vm::Pages,
+            page_words: 256,
+            reason: "test".to_string(),
+        };
+        // The PPDS with 1, 2 and 3 workers: every node linked to every other.
+        for workers in 1..=3 {
+            let t = topology_for_workers(workers).unwrap();
+            assert_eq!(
+                plan_quantum(&t, &whole).0,
+                c40_sim::DEFAULT_QUANTUM,
+                "{workers}"
+            );
+            assert_eq!(plan_quantum(&t, &pages).0, c40_sim::EXCHANGE_QUANTUM);
+        }
+        // A grid forwards the root's messages through its nodes.
+        let grid = topology_for_workers(8).unwrap();
+        let (q, why) = plan_quantum(&grid, &whole);
+        assert_eq!(q, c40_sim::EXCHANGE_QUANTUM);
+        assert!(why.contains("forwarded"), "{why}");
+        assert!(c40_sim::EXCHANGE_QUANTUM < c40_sim::DEFAULT_QUANTUM);
+    }
 }

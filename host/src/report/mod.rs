@@ -45,6 +45,8 @@ pub struct RunInfo {
     pub backend: String,
     /// The scheduler's quantum, cycles.
     pub quantum: Cycle,
+    /// Why that quantum: `--quantum`, or the rule `run::plan_quantum` applied.
+    pub quantum_reason: String,
     /// The seed.
     pub seed: u32,
     /// Image width.
