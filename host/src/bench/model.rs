@@ -96,7 +96,7 @@ pub struct SpeedSection {
     pub workload: Workload,
     /// `c40_sim::sched::WORD_TIME`.
     pub reference_quantum: u64,
-    /// `SimConfig::default().quantum` of the build.
+    /// The quantum `ppds run` chooses for the workload (`run::plan_quantum`).
     pub default_quantum: u64,
     /// One per quantum, ascending.
     pub quanta: Vec<QuantumPoint>,

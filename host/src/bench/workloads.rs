@@ -63,13 +63,16 @@ fn go_cpu(o: &RunOptions, what: &str) -> Result<(RunSummary, f64), String> {
 /// Speed and fidelity: per round, the functional run (f64) and then the timed run (C40)
 /// at each quantum, so that every ratio compares runs made side by side.
 pub fn speed(cfg: &Config) -> SpeedSection {
+    // The quantum `ppds run` gives this workload (thesis-20 on the PPDS, whole memories).
+    let default = crate::run::topology_for_workers(3).map_or(c40_sim::DEFAULT_QUANTUM, |t| {
+        crate::run::plan_quantum(&t, &crate::run::VmPlan::whole("thesis-20")).0
+    });
     let mut quanta = cfg.quanta.clone();
     quanta.push(c40_sim::WORD_TIME);
-    quanta.push(c40_sim::SimConfig::default().quantum);
+    quanta.push(default);
     quanta.sort_unstable();
     quanta.dedup();
     let reference = c40_sim::WORD_TIME;
-    let default = c40_sim::SimConfig::default().quantum;
     // Default first after the functional run: the overhead pair runs back to back.
     let mut order = vec![default];
     order.extend(quanta.iter().copied().filter(|&q| q != default));

@@ -162,7 +162,7 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                 o,
                 "thesis-20 at {}x{}, {} frames, the root and 3 workers, C40 arithmetic, {} run(s) per quantum, \
                  each round: the functional backend (f64) and then the timed emulator at every quantum. \
-                 The reference quantum is `c40_sim::WORD_TIME` = {} cycles; the build's default is {}.\n",
+                 The reference quantum is `c40_sim::WORD_TIME` = {} cycles; the default for this run (whole memories on the PPDS, `ppds_host::run::plan_quantum`) is {}; pages and forwarding networks run at `c40_sim::EXCHANGE_QUANTUM` (`docs/execution-model.md`, \"The default quantum\", measures both).\n",
                 s.workload.width,
                 s.workload.height,
                 s.workload.frames,
