@@ -262,24 +262,29 @@ impl Dma {
             // Serve the first half (in priority order) that can act at `t`.
             let mut served = false;
             let first = if fixed { 0 } else { self.next };
-            'channels: for k in 0..N {
-                let n = if first + k >= N {
-                    first + k - N
+            // The running halves in priority order: rotate the mask so that channel
+            // `first` comes first, then take its set bits lowest first (a channel's
+            // primary half before its auxiliary one, as on the chip's rotation).
+            let m = u32::from(self.running);
+            let mut order = if first == 0 {
+                m
+            } else {
+                ((m >> (2 * first)) | (m << (2 * N - 2 * first))) & ((1 << (2 * N)) - 1)
+            };
+            while order != 0 {
+                let b = order.trailing_zeros() as usize;
+                order &= order - 1;
+                let n = if first + b / 2 >= N {
+                    first + b / 2 - N
                 } else {
-                    first + k
+                    first + b / 2
                 };
-                let bits = (self.running >> (2 * n)) & 0b11;
-                for aux in [false, true] {
-                    if bits & (1 << aux as u16) == 0 {
-                        continue;
-                    }
-                    if let Some(cost) = self.step(n, aux, t, die, bus)? {
-                        self.free_at = t + cost;
-                        self.next = if n + 1 == N { 0 } else { n + 1 };
-                        self.transfers += 1;
-                        served = true;
-                        break 'channels;
-                    }
+                if let Some(cost) = self.step(n, b % 2 == 1, t, die, bus)? {
+                    self.free_at = t + cost;
+                    self.next = if n + 1 == N { 0 } else { n + 1 };
+                    self.transfers += 1;
+                    served = true;
+                    break;
                 }
             }
             if !served {
