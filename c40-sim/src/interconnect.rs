@@ -108,6 +108,7 @@ impl World {
     }
 
     /// The earliest cycle at which the participant at `at` can still act.
+    #[inline]
     fn participant_horizon(&self, at: Attach, observer: Option<NodeId>) -> Cycle {
         match at {
             Attach::Absent => NEVER,
@@ -200,6 +201,7 @@ impl World {
 
     /// When the participant at `end` of link `l` (a waiting CPU, a stalled DMA channel,
     /// a device) will act because of what the link knows.
+    #[inline]
     fn wake_time(&self, l: usize, end: End) -> Option<Cycle> {
         let cpu = self.cpu_wake_time(l, end);
         match (cpu, self.dma_wake_time(l, end)) {
@@ -209,6 +211,7 @@ impl World {
     }
 
     /// When the stalled DMA channels of the node at `end` of link `l` can go on.
+    #[inline]
     fn dma_wake_time(&self, l: usize, end: End) -> Option<Cycle> {
         let Attach::Node { node, port } = self.links[l].ends[end.index()] else {
             return None;
@@ -229,6 +232,7 @@ impl World {
     }
 
     /// When the node waiting at `end` of link `l` will be woken by what the link knows.
+    #[inline]
     fn cpu_wake_time(&self, l: usize, end: End) -> Option<Cycle> {
         if let Attach::Device(d) = self.links[l].ends[end.index()] {
             let next = self.devices[d].next;
