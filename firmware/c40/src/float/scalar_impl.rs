@@ -98,6 +98,25 @@ impl PartialOrd for F40 {
     fn partial_cmp(&self, other: &F40) -> Option<Ordering> {
         Some(self.cmpf(*other))
     }
+    // The operators, written out so that they inline too: the provided methods are
+    // ordinary calls, and the ray tracer's slab tests and priority queue compare on
+    // every step. Same results as the provided methods (they test `partial_cmp`).
+    #[inline(always)]
+    fn lt(&self, other: &F40) -> bool {
+        self.cmpf(*other) == Ordering::Less
+    }
+    #[inline(always)]
+    fn le(&self, other: &F40) -> bool {
+        self.cmpf(*other) != Ordering::Greater
+    }
+    #[inline(always)]
+    fn gt(&self, other: &F40) -> bool {
+        self.cmpf(*other) == Ordering::Greater
+    }
+    #[inline(always)]
+    fn ge(&self, other: &F40) -> bool {
+        self.cmpf(*other) != Ordering::Less
+    }
 }
 
 impl Scalar for F40 {
