@@ -568,18 +568,13 @@ pub fn plan_quantum(topology: &Topology, vm: &VmPlan) -> (Cycle, &'static str) {
     )
 }
 
-/// Whether every pair of nodes shares a link (the PPDS: no message is forwarded).
+/// Whether every message goes straight to its destination: the routes the firmware is
+/// given ([`Topology::routes`], the `NetConfig` route tables) take one link between every
+/// pair of nodes (the PPDS), so no node forwards.
 fn fully_connected(topology: &Topology) -> bool {
+    let routes = topology.routes();
     let n = topology.node_count();
-    let mut pairs: Vec<(usize, usize)> = topology
-        .links()
-        .iter()
-        .filter(|l| l.a.node != l.b.node)
-        .map(|l| (l.a.node.min(l.b.node), l.a.node.max(l.b.node)))
-        .collect();
-    pairs.sort_unstable();
-    pairs.dedup();
-    pairs.len() == n * n.saturating_sub(1) / 2
+    (0..n).all(|a| (0..n).all(|b| a == b || routes.hops(a, b) == Some(1)))
 }
 
 /// The project's root and worker firmware (`ppds-root`, `ppds-node`), computing in `T`

@@ -266,11 +266,8 @@ impl Dma {
             // `first` comes first, then take its set bits lowest first (a channel's
             // primary half before its auxiliary one, as on the chip's rotation).
             let m = u32::from(self.running);
-            let mut order = if first == 0 {
-                m
-            } else {
-                ((m >> (2 * first)) | (m << (2 * N - 2 * first))) & ((1 << (2 * N)) - 1)
-            };
+            let mut order =
+                ((m >> (2 * first)) | (m << (2 * N - 2 * first))) & ((1 << (2 * N)) - 1);
             while order != 0 {
                 let b = order.trailing_zeros() as usize;
                 order &= order - 1;
