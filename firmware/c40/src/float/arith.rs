@@ -83,7 +83,9 @@ fn mul_core(a: F40, b: F40) -> (F40, u32) {
     // |p >> 32| with the sign folded away: t = p >> 32 ∈ {−2, −1, 0, 1, 2} and
     // t ^ (t >> 63) ∈ {1, 0, 0, 1, 2}. Truncating again on that shift composes with the
     // first truncation: the result is the exact product floored to the result's grid.
-    let p = ((ma as i128 * mb as i128) >> 31) as i64;
+    // The product's bits 31 and up are the high half of (ma·2^31)·(mb·2^2), both
+    // operands still in i64 (|ma·2^31| ≤ 2^63): one widening multiply, no 128-bit shift.
+    let p = (((ma << 31) as i128 * (mb << 2) as i128) >> 64) as i64;
     let t = p >> 32;
     let k = (t ^ (t >> 63)) as u32;
     pack(p >> k, ea + eb + k as i32)

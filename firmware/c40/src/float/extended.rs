@@ -172,18 +172,6 @@ pub(crate) const fn normalize(s: i64, e: i32) -> (i64, i32) {
     (m, e - k)
 }
 
-/// [`normalize`] for a sum or difference of two working mantissas: `s ≠ 0` and
-/// `|s| ≤ 2^33`, so at most one right shift is needed (`k ≥ −1`). Then
-/// `(s << (k + 1)) >> 1` does either direction with one variable shift: the left shift
-/// keeps at least one redundant sign bit, and the final arithmetic shift truncates
-/// exactly as the one-bit right shift would.
-#[inline(always)]
-pub(crate) const fn normalize_sum(s: i64, e: i32) -> (i64, i32) {
-    let lz = (s ^ (s >> 63)).leading_zeros() as i32;
-    let k = lz - 32; // ∈ [−1, 32]
-    ((s << (k + 1)) >> 1, e - k)
-}
-
 /// Flag bits of a range check: overflow (V and the latched LV) or underflow (UF and
 /// the latched LUF). These are the `St` masks (facts §4.2).
 pub(crate) const OVERFLOW: u32 = crate::regs::St::V | crate::regs::St::LV;
@@ -221,14 +209,26 @@ pub(crate) const fn make(s: i64, e: i32) -> (F40, u32) {
     pack(m, e)
 }
 
-/// Normalise and pack a sum (see [`normalize_sum`]); zero gives zero with no flags.
+/// Normalise and pack a sum or difference of two aligned working mantissas (ADDF and
+/// SUBF, facts §5.3 step 4); zero gives zero with no flags.
+///
+/// `s ∈ [−2^33, 2^33)`, so at most one right shift is needed. With `i` the position of
+/// the highest bit that differs from the sign, the normalised mantissa is
+/// `s × 2^(31 − i)`; for `i ≥ 1` that is `(s << 30) >> (i − 1)`: the left shift is exact
+/// (`|s << 30| ≤ 2^63`) and the arithmetic right shift truncates toward −∞, exactly as
+/// the hardware's one-bit right shift does. `i − 1` is the bit index of
+/// `x1 = (s ^ sign) >> 1`, which is zero only for the four sums −2, −1, 0 and 1; those
+/// take the general path. One bit scan and one variable shift keep ADDF's latency (and
+/// a dependent chain of them) short.
 #[inline(always)]
 pub(crate) const fn make_sum(s: i64, e: i32) -> (F40, u32) {
-    if s == 0 {
-        return (F40::ZERO, 0);
+    let x1 = (s >> 1) ^ (s >> 63);
+    if x1 == 0 {
+        return make(s, e);
     }
-    let (m, e) = normalize_sum(s, e);
-    pack(m, e)
+    // 63 − lz written as a xor, which x86 folds into BSR (the bit index itself).
+    let j = (x1.leading_zeros() ^ 63) as i32; // i − 1 ∈ [0, 31]
+    pack((s << 30) >> j, e + j - 30)
 }
 
 /// The working mantissa and exponent of a non-zero value.
@@ -354,7 +354,28 @@ mod tests {
             12345,
             -98765,
         ] {
-            assert_eq!(normalize_sum(s, 7), normalize(s, 7), "{s}");
+            assert_eq!(make_sum(s, 7), make(s, 7), "{s}");
+        }
+        // Every bit position of both signs, and its neighbours, at the edges of the range.
+        for b in 0..34 {
+            for s in [1i64 << b, -(1i64 << b)] {
+                for d in -2..=2 {
+                    let s = (s + d).clamp(-(1 << 33), (1 << 33) - 1);
+                    for e in [-128, -127, -1, 0, 1, 126, 127] {
+                        assert_eq!(make_sum(s, e), make(s, e), "{s} {e}");
+                    }
+                }
+            }
+        }
+        // Pseudo-random sums over the whole range (a 64-bit LCG; the top 34 bits).
+        let mut g = 0x9E37_79B9_7F4A_7C15u64;
+        for _ in 0..200_000 {
+            g = g
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let s = (g as i64) >> 30;
+            let e = ((g >> 8) as u8 as i8) as i32;
+            assert_eq!(make_sum(s, e), make(s, e), "{s} {e}");
         }
     }
 
