@@ -5,7 +5,6 @@
 //! [`RUNTIME_NR_STEPS`](crate::cost::op::RUNTIME_NR_STEPS) steps). None of them panics,
 //! for any operands.
 
-use super::extended::parts;
 use super::F40;
 use crate::cost::op::RUNTIME_NR_STEPS;
 use crate::scalar::Scalar;
@@ -46,20 +45,20 @@ impl Neg for F40 {
     }
 }
 
-/// A key whose integer order is the order of the values: 0 for zero, ± a magnitude
-/// key `(e + 127)·2^31 + |m|` (monotone in `|m|·2^(e−31)`; the one value a negative
-/// mantissa can share with the next binade, `|m| = 2^32`, gets the same key as the
-/// equal magnitude `2^31` one exponent up).
+/// A key whose integer order is the order of the values, read off the register bits:
+/// 0 for zero; `(e + 128)·2^31 + f` for a positive value `(1 + f·2^−31)·2^e`; and
+/// `−(e + 128)·2^31 + f` for a negative value `(−2 + f·2^−31)·2^e` (facts §5.1), whose
+/// magnitude grows with the exponent and shrinks as the fraction grows. Positive keys
+/// are at least 2^31 and negative ones at most −1, and every value has one encoding, so
+/// equal values get equal keys.
 #[inline(always)]
 fn order_key(x: F40) -> i64 {
     if x.is_zero() {
         return 0;
     }
-    let (m, e) = parts(x);
-    let sgn = m >> 63; // 0 or −1
-    let mag = (m ^ sgn) - sgn;
-    let k = (((e + 127) as i64) << 31) + mag;
-    (k ^ sgn) - sgn
+    let sgn = (x.man() as i32 >> 31) as i64; // 0 or −1
+    let scale = (x.exp() as i64 + 128) << 31;
+    ((scale ^ sgn) - sgn) + (x.man() & 0x7FFF_FFFF) as i64
 }
 
 impl F40 {
