@@ -42,12 +42,12 @@ use crate::scalar::Scalar;
 /// `π/2` in two parts: 12 significant bits, and the remainder.
 const PIO2_1: f64 = 1.570_800_781_25;
 const PIO2_2: f64 = -4.454_455_103_442_001e-6;
-const TWO_OVER_PI: f64 = 0.636_619_772_367_581_4;
+const TWO_OVER_PI: f64 = core::f64::consts::FRAC_2_PI;
 /// `ln 2` in two parts: 12 significant bits, and the remainder.
 const LN2_1: f64 = 0.693_115_234_375;
 const LN2_2: f64 = 3.194_618_494_528_623e-5;
-const LOG2_E: f64 = 1.442_695_040_888_963_4;
-const SQRT_2: f64 = 1.414_213_562_373_095_1;
+const LOG2_E: f64 = core::f64::consts::LOG2_E;
+const SQRT_2: f64 = core::f64::consts::SQRT_2;
 /// What `ln` returns for `x ≤ 0` and `pow` for `0^y` with `y < 0`: ∓ the single
 /// maximum (the C runtime's `HUGE_VAL` is the single maximum when `double` is 32-bit).
 const HUGE: f64 = 3.402_823_466_385_288_6e38;
@@ -175,14 +175,14 @@ fn scale2<S: Scalar>(mut y: S, k: i32) -> S {
     };
     let mut guard = 0;
     while n >= 64 && guard < 17 {
-        y = y * step(64);
+        y *= step(64);
         n -= 64;
         guard += 1;
     }
     let mut bit = 32;
     while bit > 0 {
         if n & bit != 0 {
-            y = y * step(bit);
+            y *= step(bit);
         }
         bit >>= 1;
     }
@@ -217,6 +217,8 @@ pub fn exp<S: Scalar>(x: S) -> S {
 /// generic code cannot read the exponent field), then `ln m = 2·atanh(s)` with
 /// `s = (m − 1)/(m + 1)`, `|s| ≤ 0.172`: `2s·(1 + s²/3 + s⁴/5 + s⁶/7 + s⁸/9)`
 /// (truncation below 7e−10).
+// `!(x > 0)` on purpose: a NaN (f64 scalars) takes the domain-error path too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn ln<S: Scalar>(x: S) -> S {
     let zero = S::zero();
     if !(x > zero) {
@@ -227,13 +229,13 @@ pub fn ln<S: Scalar>(x: S) -> S {
     // Down to m < 2: 2^64 steps (at most 16 for an f64), then 32, 16, …, 1.
     let mut guard = 0;
     while m >= c(pow2(64)) && guard < 16 {
-        m = m * c(pow2(-64));
+        m *= c(pow2(-64));
         k += 64;
         guard += 1;
     }
     for p in [32, 16, 8, 4, 2, 1] {
         if m >= c(pow2(p)) {
-            m = m * c(pow2(-p));
+            m *= c(pow2(-p));
             k += p;
         }
     }
@@ -241,19 +243,19 @@ pub fn ln<S: Scalar>(x: S) -> S {
     // → m·2^p for p = 32, …, 1 (each step keeps m ∈ [2^(1−p), 2)).
     let mut guard = 0;
     while m < c(pow2(-63)) && guard < 17 {
-        m = m * c(pow2(64));
+        m *= c(pow2(64));
         k -= 64;
         guard += 1;
     }
     for p in [32, 16, 8, 4, 2, 1] {
         if m < c(pow2(1 - p)) {
-            m = m * c(pow2(p));
+            m *= c(pow2(p));
             k -= p;
         }
     }
     // m ∈ [1, 2): centre it on 1.
     if m > c(SQRT_2) {
-        m = m * c(0.5);
+        m *= c(0.5);
         k += 1;
     }
     let one = S::one();
@@ -275,9 +277,7 @@ pub fn pow<S: Scalar>(x: S, y: S) -> S {
     let zero = S::zero();
     if x > zero {
         exp(y * ln(x))
-    } else if x < zero {
-        zero
-    } else if y > zero {
+    } else if x < zero || y > zero {
         zero
     } else if y < zero {
         c(HUGE)

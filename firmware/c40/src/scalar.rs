@@ -193,6 +193,7 @@ impl Scalar for f32 {
 
 /// `floor` without `std`: `core` has no float rounding functions on stable Rust.
 #[inline]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must take the early return
 fn libm_floor(x: f64) -> f64 {
     if !(x.abs() < 4_503_599_627_370_496.0) {
         return x; // |x| ≥ 2^52 (already integral), infinite or NaN
@@ -229,6 +230,7 @@ fn sqrt_f64(x: f64) -> f64 {
 /// Exact, correctly rounded square root by integer arithmetic (for targets without a
 /// square-root instruction reachable from `core`, and as the test oracle).
 #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN must take the early return
 fn sqrt_f64_exact(x: f64) -> f64 {
     if !(x > 0.0) || x.is_infinite() {
         return if x > 0.0 { x } else { 0.0 };

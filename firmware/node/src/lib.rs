@@ -1191,7 +1191,7 @@ fn handle<S: Scalar, M: Machine>(
             // (id, centre) per moved object this worker holds, for the next NFRAME.
             let per = 1 + 3 * w;
             let anim = m.read(G_ANIM);
-            if anim == 0 || h.length % per != 0 {
+            if anim == 0 || !h.length.is_multiple_of(per) {
                 m.fault("MOVEDATA without animation tables, or malformed", h.length);
             }
             let base = Anim::at(anim).moved;

@@ -74,6 +74,9 @@ impl Pool {
 
     /// Sends a message to node `dest` (or the PC) whose payload words come from
     /// `payload(i)`. The payload must fit the buffer.
+    // The arguments are the message's header fields and where it goes: bundling them
+    // into a struct would only move the list.
+    #[allow(clippy::too_many_arguments)]
     pub fn send<M: Machine>(
         &self,
         m: &mut M,

@@ -65,7 +65,7 @@ impl Tiles {
         let mut rows = 1;
         let mut d = 1;
         while d * d <= n {
-            if n % d == 0 {
+            if n.is_multiple_of(d) {
                 rows = d;
             }
             d += 1;
