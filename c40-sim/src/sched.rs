@@ -233,6 +233,9 @@ impl EventQueue {
     pub fn peek_time(&self) -> Cycle {
         self.heap.peek().map_or(NEVER, |Reverse((t, _, _))| *t)
     }
+    pub fn peek(&self) -> Option<(Cycle, Event)> {
+        self.heap.peek().map(|Reverse((t, _, e))| (*t, *e))
+    }
     pub fn pop(&mut self) -> Option<(Cycle, Event)> {
         self.heap.pop().map(|Reverse((t, _, e))| (t, e))
     }
@@ -468,6 +471,37 @@ impl World {
         slot.queued = at;
         slot.token = token;
         self.events.push(at, Event::DmaStep { node, token });
+    }
+
+    /// If the scheduler's next move would be to serve `node`'s current DmaStep, takes it
+    /// (as [`take_dma_step`](Self::take_dma_step) does) and returns its time.
+    ///
+    /// The run loop processes the earliest event unless a runnable node's clock is
+    /// earlier (`Network::run_loop`); a DmaStep it takes resumes the node's coroutine
+    /// only to run the coprocessor. A coprocessor that has just been served and finds its
+    /// own next step at the head of the queue can therefore go on at once, without the
+    /// round trip through the scheduler: the same step at the same time, in the same
+    /// order with everything else.
+    pub fn take_next_dma_step_of(&mut self, node: NodeId) -> Option<Cycle> {
+        let Some((time, Event::DmaStep { node: n, token })) = self.events.peek() else {
+            return None;
+        };
+        if n != node {
+            return None;
+        }
+        let slot = &self.slots[node];
+        if slot.dma.token != token
+            || slot.dma.queued == NEVER
+            || !matches!(slot.status, Status::Runnable | Status::Waiting(_))
+        {
+            return None;
+        }
+        if self.next_runnable().is_some_and(|(_, t)| t < time) {
+            return None;
+        }
+        self.events.pop();
+        self.slots[node].dma.queued = NEVER;
+        Some(time)
     }
 
     /// A DmaStep event is current (its token matches): mark it taken.

@@ -465,7 +465,19 @@ impl<'y> SimMachine<'y> {
     /// A DmaStep: runs the coprocessor up to `until` at its own times while the CPU
     /// stays where it is (ahead, or waiting). DMAINT flags are latched; a CPU in IDLE
     /// whose interrupt became pending is woken at `until`.
-    fn serve_dma(&mut self, until: Cycle) {
+    fn serve_dma(&mut self, mut until: Cycle) {
+        loop {
+            self.serve_dma_once(until);
+            // Its next step may be the scheduler's next move: take it here.
+            match self.world.borrow_mut().take_next_dma_step_of(self.id) {
+                Some(t) => until = t,
+                None => return,
+            }
+        }
+    }
+
+    /// One DmaStep of [`serve_dma`](Self::serve_dma).
+    fn serve_dma_once(&mut self, until: Cycle) {
         if self.core.dma.active() {
             let die = self.core.regs.die;
             let peripheral_wait = self.core.memory.map().peripheral_wait as Cycle;
