@@ -60,8 +60,85 @@ fn go_cpu(o: &RunOptions, what: &str) -> Result<(RunSummary, f64), String> {
     Ok((r, ticks().saturating_sub(c0) as f64 / 100.0))
 }
 
-/// Speed and fidelity: per round, the functional run (f64) and then the timed run (C40)
-/// at each quantum, so that every ratio compares runs made side by side.
+/// What the speed rounds collect.
+#[derive(Default)]
+struct SpeedRuns {
+    functional: Vec<f64>,
+    functional_cpu: Vec<f64>,
+    pairs: Vec<f64>,
+    paired_timed: Vec<f64>,
+    paired_cpu: Vec<f64>,
+    errors: Vec<String>,
+    done: usize,
+}
+
+/// One round's functional run (f64, no timing), and when the functional backend cannot
+/// run the animation, frame 1 of it paired with a timed frame-1 run right after. Returns
+/// the functional wall time when it covered the workload's frames.
+fn functional_round(
+    cfg: &Config,
+    default: u64,
+    total: usize,
+    overhead_frames: &mut u32,
+    acc: &mut SpeedRuns,
+) -> Option<f64> {
+    let mut fwall = None;
+    loop {
+        let mut o = options(cfg, 3, *overhead_frames);
+        o.backend = Backend::Functional;
+        o.scalar = ScalarKind::F64;
+        match go_cpu(&o, &format!("functional f64, {overhead_frames} frame(s)")) {
+            Ok((s, cpu)) => {
+                let w = s.report.host.wall_seconds;
+                acc.functional_cpu.push(cpu);
+                cfg.say(&format!(
+                    "[speed {}/{total}] functional f64, {overhead_frames} frame(s): wall {w:.2} s",
+                    acc.done + 1
+                ));
+                acc.functional.push(w);
+                fwall = Some(w);
+            }
+            Err(e) if *overhead_frames > 1 => {
+                acc.errors.push(format!(
+                    "{e} — the overhead pairs are measured on frame 1 instead"
+                ));
+                *overhead_frames = 1;
+                continue;
+            }
+            Err(e) => acc.errors.push(e),
+        }
+        break;
+    }
+    acc.done += 1;
+    if *overhead_frames != cfg.frames {
+        if let Some(fw) = fwall {
+            let mut o = options(cfg, 3, *overhead_frames);
+            o.quantum = Some(default);
+            match go_cpu(&o, "timed c40, frame 1 (overhead pair)") {
+                Ok((s, cpu)) => {
+                    let w = s.report.host.wall_seconds;
+                    acc.paired_cpu.push(cpu);
+                    cfg.say(&format!(
+                        "[speed] timed c40 quantum {default}, {overhead_frames} frame(s) (overhead pair): wall {w:.2} s, ratio {:.2}",
+                        w / fw.max(1e-9)
+                    ));
+                    acc.paired_timed.push(w);
+                    if fw > 0.0 {
+                        acc.pairs.push(w / fw);
+                    }
+                }
+                Err(e) => acc.errors.push(e),
+            }
+        }
+    }
+    fwall.filter(|_| *overhead_frames == cfg.frames)
+}
+
+/// Speed and fidelity: per round, the functional run (f64) and the timed run (C40) at
+/// each quantum, so that every ratio compares runs made side by side. Odd rounds run
+/// in the reverse order (the quanta from the largest down to the default, then the
+/// functional run), so that no quantum always comes first or last after a build or a
+/// cold cache; the default and the functional run stay neighbours, the overhead pair.
 pub fn speed(cfg: &Config) -> SpeedSection {
     // The quantum `ppds run` gives this workload (thesis-20 on the PPDS, whole memories).
     let default = crate::run::topology_for_workers(3).map_or(c40_sim::DEFAULT_QUANTUM, |t| {
@@ -83,72 +160,28 @@ pub fn speed(cfg: &Config) -> SpeedSection {
             ..QuantumPoint::default()
         })
         .collect();
-    let mut functional = Vec::new();
-    let mut pairs = Vec::new();
-    let mut paired_timed = Vec::new();
-    let mut paired_cpu = Vec::new();
-    let mut functional_cpu = Vec::new();
-    let mut errors = Vec::new();
+    let mut acc = SpeedRuns::default();
     let total = cfg.runs * (quanta.len() + 1);
-    let mut done = 0;
     // The functional runs' frames: the workload's, unless the functional backend fails
     // on the animation; then frame 1, paired with a timed frame-1 run right after it.
     let mut overhead_frames = cfg.frames;
     for round in 0..cfg.runs {
-        let mut fwall = None;
-        loop {
-            let mut o = options(cfg, 3, overhead_frames);
-            o.backend = Backend::Functional;
-            o.scalar = ScalarKind::F64;
-            match go_cpu(&o, &format!("functional f64, {overhead_frames} frame(s)")) {
-                Ok((s, cpu)) => {
-                    let w = s.report.host.wall_seconds;
-                    functional_cpu.push(cpu);
-                    cfg.say(&format!(
-                        "[speed {}/{total}] functional f64, {overhead_frames} frame(s): wall {w:.2} s",
-                        done + 1
-                    ));
-                    functional.push(w);
-                    fwall = Some(w);
-                }
-                Err(e) if overhead_frames > 1 => {
-                    errors.push(format!(
-                        "{e} — the overhead pairs are measured on frame 1 instead"
-                    ));
-                    overhead_frames = 1;
-                    continue;
-                }
-                Err(e) => errors.push(e),
-            }
-            break;
-        }
-        done += 1;
-        if overhead_frames != cfg.frames {
-            if let Some(fw) = fwall {
-                let mut o = options(cfg, 3, overhead_frames);
-                o.quantum = Some(default);
-                match go_cpu(&o, "timed c40, frame 1 (overhead pair)") {
-                    Ok((s, cpu)) => {
-                        let w = s.report.host.wall_seconds;
-                        paired_cpu.push(cpu);
-                        cfg.say(&format!(
-                            "[speed] timed c40 quantum {default}, {overhead_frames} frame(s) (overhead pair): wall {w:.2} s, ratio {:.2}",
-                            w / fw.max(1e-9)
-                        ));
-                        paired_timed.push(w);
-                        if fw > 0.0 {
-                            pairs.push(w / fw);
-                        }
-                    }
-                    Err(e) => errors.push(e),
-                }
-            }
-        }
-        let fwall = fwall.filter(|_| overhead_frames == cfg.frames);
-        for &q in &order {
+        let reverse = round % 2 == 1;
+        let mut fwall = if reverse {
+            None
+        } else {
+            functional_round(cfg, default, total, &mut overhead_frames, &mut acc)
+        };
+        let mut default_wall = None;
+        let round_order: Vec<u64> = if reverse {
+            order.iter().rev().copied().collect()
+        } else {
+            order.clone()
+        };
+        for &q in &round_order {
             let mut o = options(cfg, 3, cfg.frames);
             o.quantum = Some(q);
-            done += 1;
+            acc.done += 1;
             let Some(p) = points.iter_mut().find(|p| p.quantum == q) else {
                 continue;
             };
@@ -156,8 +189,8 @@ pub fn speed(cfg: &Config) -> SpeedSection {
                 Ok((s, cpu)) => {
                     let h = &s.report.host;
                     cfg.say(&format!(
-                        "[speed {done}/{total}] timed c40 quantum {q}: emulated {:.3} s, wall {:.2} s, CPU {cpu:.2} s, RTF {:.2}",
-                        h.emulated_seconds, h.wall_seconds, h.real_time_factor
+                        "[speed {}/{total}] timed c40 quantum {q}: emulated {:.3} s, wall {:.2} s, CPU {cpu:.2} s, RTF {:.2}",
+                        acc.done, h.emulated_seconds, h.wall_seconds, h.real_time_factor
                     ));
                     p.cpu_seconds.push(cpu);
                     let cycles: Vec<u64> = s.report.frames.iter().map(|f| f.cycles).collect();
@@ -165,24 +198,37 @@ pub fn speed(cfg: &Config) -> SpeedSection {
                         p.frame_cycles = cycles;
                         p.emulated_seconds = h.emulated_seconds;
                     } else if p.frame_cycles != cycles {
-                        errors.push(format!(
+                        acc.errors.push(format!(
                             "quantum {q}: round {} gave other frame times than round 1 (the emulator should be deterministic)",
                             round + 1
                         ));
                     }
                     p.wall_seconds.push(h.wall_seconds);
                     if q == default {
-                        if let Some(fw) = fwall {
-                            if fw > 0.0 {
-                                pairs.push(h.wall_seconds / fw);
-                            }
-                        }
+                        default_wall = Some(h.wall_seconds);
                     }
                 }
-                Err(e) => errors.push(e),
+                Err(e) => acc.errors.push(e),
+            }
+        }
+        if reverse {
+            fwall = functional_round(cfg, default, total, &mut overhead_frames, &mut acc);
+        }
+        if let (Some(fw), Some(dw)) = (fwall, default_wall) {
+            if fw > 0.0 {
+                acc.pairs.push(dw / fw);
             }
         }
     }
+    let SpeedRuns {
+        functional,
+        functional_cpu,
+        pairs,
+        paired_timed,
+        paired_cpu,
+        mut errors,
+        ..
+    } = acc;
     let ref_cycles = points
         .iter()
         .find(|p| p.quantum == reference)
