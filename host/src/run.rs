@@ -1117,14 +1117,14 @@ pub fn topology_for_workers(workers: u32) -> Result<Topology, RunError> {
         if z * z * z > n {
             break;
         }
-        if n % z != 0 {
+        if !n.is_multiple_of(z) {
             continue;
         }
         for y in z..=n / z {
             if y * y > n / z {
                 break;
             }
-            if (n / z) % y == 0 {
+            if (n / z).is_multiple_of(y) {
                 let x = n / z / y;
                 if x + y + z < best.0 + best.1 + best.2 {
                     best = (x, y, z);

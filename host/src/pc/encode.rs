@@ -77,7 +77,7 @@ impl Default for StartParams {
 }
 
 /// What the encoder needs beyond the scene.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct EncodeOptions {
     /// The root's node id (the destination of every message).
     pub root: u32,
@@ -85,16 +85,6 @@ pub struct EncodeOptions {
     pub size: Option<(u32, u32)>,
     /// The `START` parameters.
     pub start: StartParams,
-}
-
-impl Default for EncodeOptions {
-    fn default() -> Self {
-        EncodeOptions {
-            root: 0,
-            size: None,
-            start: StartParams::default(),
-        }
-    }
 }
 
 /// Why a scene cannot be sent.

@@ -59,7 +59,7 @@ pub fn render(r: &Report) -> String {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
-        "{:>6} {:>11} {:>9} {:>6} {:>6} {:>8} {:>7} {:>10} {:>11} {:>7} {:>10} {:>11}  {}",
+        "{:>6} {:>11} {:>9} {:>6} {:>6} {:>8} {:>7} {:>10} {:>11} {:>7} {:>10} {:>11}  pixels per worker",
         "frame",
         "time ms",
         "traced",
@@ -71,8 +71,7 @@ pub fn render(r: &Report) -> String {
         "printer ms",
         "printer",
         "bytes",
-        "bytes/rate",
-        "pixels per worker"
+        "bytes/rate"
     );
     for f in &r.frames {
         frame_row(&mut out, &f.frame.map_or("?".into(), |n| n.to_string()), f);

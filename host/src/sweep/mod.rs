@@ -288,11 +288,11 @@ pub fn cube_sides(n: usize) -> (usize, usize, usize) {
     let mut best = (n.max(1), 1, 1);
     let mut z = 1;
     while z * z * z <= n {
-        if n % z == 0 {
+        if n.is_multiple_of(z) {
             let m = n / z;
             let mut y = z;
             while y * y <= m {
-                if m % y == 0 {
+                if m.is_multiple_of(y) {
                     let x = m / y;
                     if x + y + z < best.0 + best.1 + best.2 {
                         best = (x, y, z);
@@ -311,7 +311,7 @@ pub fn square_sides(n: usize) -> (usize, usize) {
     let mut best = (n.max(1), 1);
     let mut h = 1;
     while h * h <= n {
-        if n % h == 0 {
+        if n.is_multiple_of(h) {
             best = (n / h, h);
         }
         h += 1;

@@ -82,7 +82,7 @@ impl Assembler {
             self.dirs.resize(link + 1, Default::default());
         }
         let p = &mut self.dirs[link][w.from.index()];
-        let m = p.current.get_or_insert_with(|| Message {
+        let m = p.current.get_or_insert(Message {
             link,
             from: w.from,
             index: p.next_index,

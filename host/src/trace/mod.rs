@@ -91,7 +91,7 @@ pub fn parse_time(s: &str) -> Result<Cycle, String> {
     let scale = 10u128.pow(frac.len() as u32);
     let cycles = match unit_ns {
         None => {
-            if !frac.is_empty() && mantissa % scale != 0 {
+            if !frac.is_empty() && !mantissa.is_multiple_of(scale) {
                 return Err(format!("time {s:?}: a cycle count must be whole"));
             }
             mantissa / scale

@@ -172,10 +172,8 @@ pub fn write_vcd<R: Read + Seek, W: Write>(
                 byte,
                 start,
                 end,
-            } if opts.printer => {
-                if end >= from {
-                    printer.push((start, end, to_board, byte));
-                }
+            } if opts.printer && end >= from => {
+                printer.push((start, end, to_board, byte));
             }
             _ => {}
         }
