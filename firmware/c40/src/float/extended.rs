@@ -26,10 +26,22 @@ use core::fmt;
 /// with different mantissa bits) are different register contents, which is what the
 /// register file and a debugger need. `<`, `>`, `partial_cmp` follow the C40's CMPF
 /// (see [`F40::cmpf_flags`]): every zero compares equal to every other zero.
+///
+/// # Storage
+/// The fields are kept in the form the arithmetic works in, not as the register packs
+/// them: the mantissa field with bit 31 inverted (the working mantissa's low word, so a
+/// result packs by truncation) and the exponent sign-extended to a word. Both are
+/// one-to-one with the register fields, which [`F40::man`], [`F40::exp`] and
+/// [`F40::to_bits`] return; this only shortens a dependent chain of operations by the
+/// unpacking and repacking between them.
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
 pub struct F40 {
-    man: u32,
-    exp: i8,
+    /// The low 32 bits of the working mantissa (see `expand`): the mantissa field with
+    /// bit 31 inverted, so that packing a result is a truncation.
+    low: u32,
+    /// The exponent field, sign-extended (always in −128..=127): kept as a full word so
+    /// that exponent arithmetic needs no byte extensions.
+    exp: i32,
 }
 
 /// Exponent field value that means zero.
@@ -37,72 +49,57 @@ pub(crate) const ZERO_EXP: i8 = -128;
 
 impl F40 {
     /// Zero: exponent −128 (the canonical zero has a zero mantissa field).
-    pub const ZERO: F40 = F40 {
-        man: 0,
-        exp: ZERO_EXP,
-    };
+    pub const ZERO: F40 = F40::from_parts(ZERO_EXP, 0);
     /// 1.0 (exponent 0, mantissa field 0).
-    pub const ONE: F40 = F40 { man: 0, exp: 0 };
+    pub const ONE: F40 = F40::from_parts(0, 0);
     /// −1.0 (exponent −1, mantissa field 0x8000_0000: `−2 × 2^−1`).
-    pub const MINUS_ONE: F40 = F40 {
-        man: 0x8000_0000,
-        exp: -1,
-    };
+    pub const MINUS_ONE: F40 = F40::from_parts(-1, 0x8000_0000);
     /// The most positive value, `(2 − 2^−31) × 2^127`: where positive overflow saturates.
-    pub const MAX: F40 = F40 {
-        man: 0x7FFF_FFFF,
-        exp: 127,
-    };
+    pub const MAX: F40 = F40::from_parts(127, 0x7FFF_FFFF);
     /// The most negative value, `−2^128`: where negative overflow saturates.
-    pub const MIN: F40 = F40 {
-        man: 0x8000_0000,
-        exp: 127,
-    };
+    pub const MIN: F40 = F40::from_parts(127, 0x8000_0000);
     /// The least positive value, `2^−127`.
-    pub const MIN_POSITIVE: F40 = F40 { man: 0, exp: -127 };
+    pub const MIN_POSITIVE: F40 = F40::from_parts(-127, 0);
     /// The least negative value (closest to zero), `(−1 − 2^−31) × 2^−127`.
-    pub const MAX_NEGATIVE: F40 = F40 {
-        man: 0xFFFF_FFFF,
-        exp: -127,
-    };
+    pub const MAX_NEGATIVE: F40 = F40::from_parts(-127, 0xFFFF_FFFF);
 
     /// Builds a value from its exponent and its 32-bit mantissa field (sign and fraction).
     #[inline]
     pub const fn from_parts(exp: i8, man: u32) -> F40 {
-        F40 { man, exp }
+        F40 {
+            low: man ^ 0x8000_0000,
+            exp: exp as i32,
+        }
     }
     /// The exponent field.
     #[inline]
     pub const fn exp(self) -> i8 {
-        self.exp
+        self.exp as i8
     }
     /// The 32-bit mantissa field (sign in bit 31, fraction in bits 30–0).
     #[inline]
     pub const fn man(self) -> u32 {
-        self.man
+        self.low ^ 0x8000_0000
     }
     /// The 40 register bits: exponent in bits 39–32, mantissa field in bits 31–0.
     #[inline]
     pub const fn to_bits(self) -> u64 {
-        ((self.exp as u8 as u64) << 32) | self.man as u64
+        ((self.exp as u8 as u64) << 32) | self.man() as u64
     }
     /// A value from its 40 register bits (bits 63–40 of `bits` are ignored).
     #[inline]
     pub const fn from_bits(bits: u64) -> F40 {
-        F40 {
-            man: bits as u32,
-            exp: (bits >> 32) as u8 as i8,
-        }
+        F40::from_parts((bits >> 32) as u8 as i8, bits as u32)
     }
     /// Whether the value is zero (exponent −128, any mantissa).
     #[inline]
     pub const fn is_zero(self) -> bool {
-        self.exp == ZERO_EXP
+        self.exp == ZERO_EXP as i32
     }
     /// Whether the value is below zero (sign bit set and not zero).
     #[inline]
     pub const fn is_negative(self) -> bool {
-        !self.is_zero() && self.man & 0x8000_0000 != 0
+        !self.is_zero() && self.low & 0x8000_0000 == 0
     }
     /// The value with every zero replaced by the canonical [`F40::ZERO`].
     #[inline]
@@ -123,7 +120,7 @@ impl F40 {
             return 0.0;
         }
         // m × 2^(e − 31); e − 31 ∈ [−158, 96], so the power of two is a normal f64.
-        expand(self.man) as f64 * pow2(self.exp as i32 - 31)
+        expand(self.low) as f64 * pow2(self.exp - 31)
     }
 
     /// The extended value nearest to `x` (ties to an even mantissa), with saturation:
@@ -151,12 +148,15 @@ pub(crate) const fn pow2(k: i32) -> f64 {
     f64::from_bits(((1023 + k) as u64) << 52)
 }
 
-/// The mantissa field with its implied bit restored: a signed integer with 31 fraction
-/// bits, in `[2^31, 2^32)` for a positive field and `[−2^32, −2^31)` for a negative one
-/// (facts §5.3: sign-extend, then invert bit 31).
+/// The working mantissa from its low 32 bits (the stored form, [`F40`]'s `low`): a
+/// signed integer with 31 fraction bits and the implied bit restored, in `[2^31, 2^32)`
+/// for a positive value and `[−2^32, −2^31)` for a negative one. Facts §5.3 expand the
+/// mantissa field by sign-extending it and inverting bit 31; the stored form has bit 31
+/// inverted already, and bit 32 (the sign) is the inverse of its bit 31, so the same
+/// value is a sign extension of the stored word with bits 63–32 inverted.
 #[inline(always)]
-pub(crate) const fn expand(man: u32) -> i64 {
-    (man as i32 as i64) ^ 0x8000_0000
+pub(crate) const fn expand(low: u32) -> i64 {
+    (low as i32 as i64) ^ !0xFFFF_FFFF
 }
 
 /// Normalises a non-zero working mantissa `s` (value `s × 2^(e − 31)`) into
@@ -187,8 +187,8 @@ pub(crate) const fn pack(m: i64, e: i32) -> (F40, u32) {
     if ((e + 127) as u32) <= 254 {
         (
             F40 {
-                man: (m as u32) ^ 0x8000_0000,
-                exp: e as i8,
+                low: m as u32,
+                exp: e,
             },
             0,
         )
@@ -234,7 +234,7 @@ pub(crate) const fn make_sum(s: i64, e: i32) -> (F40, u32) {
 /// The working mantissa and exponent of a non-zero value.
 #[inline(always)]
 pub(crate) const fn parts(x: F40) -> (i64, i32) {
-    (expand(x.man), x.exp as i32)
+    (expand(x.low), x.exp)
 }
 
 /// Nearest value with `frac_bits` fraction bits (23 or 31), ties to even. Always
@@ -307,7 +307,7 @@ impl fmt::Debug for F40 {
             f,
             "F40({:#04x}_{:08x} = {:e})",
             self.exp as u8,
-            self.man,
+            self.man(),
             self.to_f64()
         )
     }
@@ -326,10 +326,17 @@ mod tests {
 
     #[test]
     fn expand_restores_the_implied_bit() {
-        assert_eq!(expand(0), 1 << 31); // 1.0
-        assert_eq!(expand(0x8000_0000), -(1i64 << 32)); // −2.0
-        assert_eq!(expand(0x4000_0000), 3 << 30); // 1.5
-        assert_eq!(expand(0xC000_0000), -(3i64 << 30)); // −1.5
+        // The argument is the stored form, the mantissa field with bit 31 inverted.
+        let x = |man: u32| expand(man ^ 0x8000_0000);
+        assert_eq!(x(0), 1 << 31); // 1.0
+        assert_eq!(x(0x8000_0000), -(1i64 << 32)); // −2.0
+        assert_eq!(x(0x4000_0000), 3 << 30); // 1.5
+        assert_eq!(x(0xC000_0000), -(3i64 << 30)); // −1.5
+        for man in [0u32, 1, 0x7FFF_FFFF, 0x8000_0000, 0x8000_0001, 0xFFFF_FFFF] {
+            let m = x(man);
+            assert_eq!(m as u32 ^ 0x8000_0000, man, "{man:#x}");
+            assert!((1i64 << 31..1 << 32).contains(&m) || (-(1i64 << 32)..-(1 << 31)).contains(&m));
+        }
     }
 
     #[test]
