@@ -31,6 +31,8 @@ struct EndState {
     pending: VecDeque<(Cycle, Action)>,
     pending_writes: usize,
     pending_reads: usize,
+    /// Halt actions among `pending` (a view applies the last one).
+    pending_halts: usize,
     /// Nothing is attached: the end never acts, never grants, never acknowledges.
     absent: bool,
     /// Completion cycle of the last word that left the output FIFO.
@@ -130,7 +132,7 @@ impl WordLink {
         match action {
             Action::Write(_) => s.pending_writes += 1,
             Action::Read => s.pending_reads += 1,
-            Action::Halt { .. } => {}
+            Action::Halt { .. } => s.pending_halts += 1,
         }
         s.pending.push_back((t, action));
     }
@@ -216,6 +218,7 @@ impl WordLink {
                 s.inp.pop_front();
             }
             Action::Halt { input, output } => {
+                s.pending_halts -= 1;
                 s.ich = input;
                 s.och = output;
             }
@@ -368,10 +371,12 @@ impl WordLink {
             _ => self.owner == end,
         };
         let (mut ich, mut och) = (s.ich, s.och);
-        for &(_, a) in &s.pending {
-            if let Action::Halt { input, output } = a {
-                ich = input;
-                och = output;
+        if s.pending_halts > 0 {
+            for &(_, a) in &s.pending {
+                if let Action::Halt { input, output } = a {
+                    ich = input;
+                    och = output;
+                }
             }
         }
         PortView {

@@ -125,6 +125,10 @@ pub struct Dma {
     /// the coprocessor's loop visits only running halves: it runs for every word a
     /// channel moves, and most of the six channels are idle.
     running: u16,
+    /// The halves stalled on a FIFO (their `stalled` is set), in the bit layout of
+    /// [`running`](Self::running); kept with it, so that the ports stalled halves wait on
+    /// are read off the few of them.
+    stalled: u16,
 }
 
 fn field(w: u32, f: (u32, u32)) -> u32 {
@@ -137,12 +141,15 @@ impl Dma {
         self.running != 0
     }
 
-    /// Brings channel `n`'s bits of [`running`](Self::running) up to date with its phases.
+    /// Brings channel `n`'s bits of [`running`](Self::running) and
+    /// [`stalled`](Self::stalled) up to date with its halves.
     fn note_phases(&mut self, n: usize) {
         let c = &self.ch[n];
         let bits = (c.primary.phase != Phase::Stopped) as u16
             | ((c.aux.phase != Phase::Stopped) as u16) << 1;
         self.running = (self.running & !(0b11 << (2 * n))) | bits << (2 * n);
+        let stalled = c.primary.stalled.is_some() as u16 | (c.aux.stalled.is_some() as u16) << 1;
+        self.stalled = (self.stalled & !(0b11 << (2 * n))) | stalled << (2 * n);
     }
 
     /// The half `aux` of channel `n`.
@@ -162,13 +169,14 @@ impl Dma {
     /// The ports the stalled halves wait on, as (input mask, output mask).
     pub(crate) fn stalled_ports(&self) -> (u8, u8) {
         let (mut i, mut o) = (0, 0);
-        for c in &self.ch {
-            for h in [&c.primary, &c.aux] {
-                match h.stalled {
-                    Some((true, p)) => i |= 1 << p,
-                    Some((false, p)) => o |= 1 << p,
-                    None => {}
-                }
+        let mut stalled = self.stalled;
+        while stalled != 0 {
+            let bit = stalled.trailing_zeros() as usize;
+            stalled &= stalled - 1;
+            match self.half(bit / 2, bit % 2 == 1).stalled {
+                Some((true, p)) => i |= 1 << p,
+                Some((false, p)) => o |= 1 << p,
+                None => {}
             }
         }
         (i, o)
