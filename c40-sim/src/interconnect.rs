@@ -298,13 +298,23 @@ impl World {
             }
         }
         for end in [End::A, End::B] {
-            if let Some(at) = self.dma_wake_time(l, end) {
-                if let Attach::Node { node, .. } = self.links[l].ends[end.index()] {
+            // Only a node is woken here (a device is re-scheduled below), and only if its
+            // DMA channels are stalled on this port or its CPU waits.
+            let Attach::Node { node, port } = self.links[l].ends[end.index()] else {
+                continue;
+            };
+            let Some(s) = self.slots.get(node) else {
+                continue;
+            };
+            let dma_stalled = (s.dma.on_input | s.dma.on_output) & (1 << port) != 0;
+            let waiting = matches!(s.status, Status::Waiting(_));
+            if dma_stalled {
+                if let Some(at) = self.dma_wake_time(l, end) {
                     self.schedule_dma(node, at);
                 }
             }
-            if let Some(at) = self.cpu_wake_time(l, end) {
-                if let Attach::Node { node, .. } = self.links[l].ends[end.index()] {
+            if waiting {
+                if let Some(at) = self.cpu_wake_time(l, end) {
                     if let Status::Waiting(w) = &mut self.slots[node].status {
                         if at < w.queued {
                             w.queued = at;

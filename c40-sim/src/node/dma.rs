@@ -324,8 +324,9 @@ impl Dma {
         die: Die,
         bus: &mut dyn DmaBus,
     ) -> Result<Option<Cycle>, Fault> {
-        let regs = self.ch[n].regs;
-        let control = regs[0];
+        // The registers are read where they are: an access changes them only as it
+        // finishes, after its last read of them.
+        let control = self.ch[n].regs[0];
         let split = control & ctrl::SPLIT_MODE != 0;
         if aux && !split {
             return Ok(None);
@@ -381,7 +382,7 @@ impl Dma {
                 Phase::Stopped => break None,
                 Phase::Start => {
                     h.busy_since.get_or_insert(t);
-                    if regs[count_reg] == 0 && mode >= 0b10 {
+                    if self.ch[n].regs[count_reg] == 0 && mode >= 0b10 {
                         if split {
                             return Err(Fault::Unsupported {
                                 what: format!("DMA channel {n}: split-mode autoinitialisation"),
@@ -400,7 +401,11 @@ impl Dma {
                         break None;
                     }
                     let static_link = control & ctrl::AUTOINIT_STATIC != 0;
-                    let addr = regs[link_reg].wrapping_add(if static_link { 0 } else { i as u32 });
+                    let addr = self.ch[n].regs[link_reg].wrapping_add(if static_link {
+                        0
+                    } else {
+                        i as u32
+                    });
                     match bus.read(addr, t)? {
                         None => {
                             h.stalled = stall_port(addr, true);
@@ -442,7 +447,7 @@ impl Dma {
                     let src = if aux {
                         commport::input_fifo(port)
                     } else {
-                        regs[DmaReg::Source as usize]
+                        self.ch[n].regs[DmaReg::Source as usize]
                     };
                     match bus.read(src, t)? {
                         None => {
@@ -464,7 +469,7 @@ impl Dma {
                     let dst = if split && !aux {
                         commport::output_fifo(port)
                     } else {
-                        regs[DmaReg::Destination as usize]
+                        self.ch[n].regs[DmaReg::Destination as usize]
                     };
                     match bus.write(dst, v, t)? {
                         None => {
