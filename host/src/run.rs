@@ -50,6 +50,51 @@ pub const THESIS_FRAMES: u32 = 10;
 /// The most pixels an image may have (the PC holds the frame; 8192 × 8192).
 pub const MAX_PIXELS: u64 = 1 << 26;
 
+/// `name()`, `Display` and `FromStr` for a choice given on the command line and named
+/// in reports, from one table of its variants' names; `what` names the choice in the
+/// error for an unknown name.
+macro_rules! named_choice {
+    ($ty:ident, $what:literal, { $($v:ident => $n:literal),+ $(,)? }) => {
+        impl $ty {
+            /// The name on the command line and in reports.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($ty::$v => $n,)+
+                }
+            }
+        }
+
+        impl fmt::Display for $ty {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl FromStr for $ty {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, String> {
+                $(if s == $n {
+                    return Ok($ty::$v);
+                })+
+                Err(format!(
+                    "unknown {} {s:?} (use {})",
+                    $what,
+                    one_of(&[$($n),+])
+                ))
+            }
+        }
+    };
+}
+
+/// `a`, `a or b`, `a, b or c`: the names a choice accepts, for an error message.
+fn one_of(names: &[&str]) -> String {
+    match names.split_last() {
+        Some((last, [])) => last.to_string(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
+    }
+}
+
 /// The scalar format the firmware computes in.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum ScalarKind {
@@ -62,34 +107,7 @@ pub enum ScalarKind {
     F64,
 }
 
-impl ScalarKind {
-    /// The name on the command line and in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            ScalarKind::C40 => "c40",
-            ScalarKind::F32 => "f32",
-            ScalarKind::F64 => "f64",
-        }
-    }
-}
-
-impl fmt::Display for ScalarKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for ScalarKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "c40" => Ok(ScalarKind::C40),
-            "f32" => Ok(ScalarKind::F32),
-            "f64" => Ok(ScalarKind::F64),
-            _ => Err(format!("unknown scalar format {s:?} (use c40, f32 or f64)")),
-        }
-    }
-}
+named_choice!(ScalarKind, "scalar format", { C40 => "c40", F32 => "f32", F64 => "f64" });
 
 /// Which emulator runs the firmware.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -104,32 +122,7 @@ pub enum Backend {
     Functional,
 }
 
-impl Backend {
-    /// The name on the command line and in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            Backend::Timed => "timed",
-            Backend::Functional => "functional",
-        }
-    }
-}
-
-impl fmt::Display for Backend {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Backend {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "timed" => Ok(Backend::Timed),
-            "functional" => Ok(Backend::Functional),
-            _ => Err(format!("unknown backend {s:?} (use timed or functional)")),
-        }
-    }
-}
+named_choice!(Backend, "backend", { Timed => "timed", Functional => "functional" });
 
 /// The workers' virtual memory (`docs/raytrace-firmware.md`, "Virtual memory").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -142,32 +135,7 @@ pub enum Vm {
     Pages,
 }
 
-impl Vm {
-    /// The name on the command line and in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            Vm::Whole => "whole",
-            Vm::Pages => "pages",
-        }
-    }
-}
-
-impl fmt::Display for Vm {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Vm {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "whole" => Ok(Vm::Whole),
-            "pages" => Ok(Vm::Pages),
-            _ => Err(format!("unknown virtual memory {s:?} (use whole or pages)")),
-        }
-    }
-}
+named_choice!(Vm, "virtual memory", { Whole => "whole", Pages => "pages" });
 
 /// The page budget unless told otherwise, in words. Measured on balls-4 on the PPDS
 /// (`docs/raytrace-firmware.md`, "Virtual memory"): with 512-word pages one pixel at
@@ -1830,6 +1798,30 @@ pub fn images(s: &RunSummary) -> Vec<&Image> {
 #[cfg(test)]
 mod quantum_plan_tests {
     use super::*;
+
+    #[test]
+    fn choices_parse_their_names_and_list_them_when_unknown() {
+        for k in [ScalarKind::C40, ScalarKind::F32, ScalarKind::F64] {
+            assert_eq!(k.name().parse::<ScalarKind>(), Ok(k));
+            assert_eq!(k.to_string(), k.name());
+        }
+        for b in [Backend::Timed, Backend::Functional] {
+            assert_eq!(b.name().parse::<Backend>(), Ok(b));
+        }
+        for v in [Vm::Whole, Vm::Pages] {
+            assert_eq!(v.name().parse::<Vm>(), Ok(v));
+        }
+        assert_eq!(
+            "f16".parse::<ScalarKind>(),
+            Err("unknown scalar format \"f16\" (use c40, f32 or f64)".to_string())
+        );
+        assert_eq!(
+            "x".parse::<Backend>(),
+            Err("unknown backend \"x\" (use timed or functional)".to_string())
+        );
+        assert_eq!(one_of(&["a"]), "a");
+        assert_eq!(one_of(&[]), "");
+    }
 
     #[test]
     fn the_quantum_is_the_large_one_only_without_pages_or_forwarding() {
