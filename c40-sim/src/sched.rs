@@ -15,7 +15,6 @@
 use crate::error::{NodeId, WaitReason};
 use crate::memory::GlobalSram;
 use crate::time::{Cycle, NEVER};
-use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 /// Settings of a run that do not change what the firmware computes, only how exactly
@@ -221,23 +220,58 @@ pub(crate) enum Event {
 /// `PriorityQueue` rule).
 #[derive(Debug, Default)]
 pub(crate) struct EventQueue {
-    heap: BinaryHeap<Reverse<(Cycle, u64, Event)>>,
+    heap: BinaryHeap<Queued>,
     seq: u64,
+}
+
+/// An event in the queue with its time and insertion sequence. The sequence numbers are
+/// unique, so (time, sequence) orders every pair of entries and the event itself is never
+/// compared; the order is reversed, so that the standard (max-)heap gives the earliest.
+#[derive(Clone, Copy, Debug)]
+struct Queued {
+    time: Cycle,
+    seq: u64,
+    ev: Event,
+}
+
+impl PartialEq for Queued {
+    fn eq(&self, other: &Self) -> bool {
+        (self.time, self.seq) == (other.time, other.seq)
+    }
+}
+
+impl Eq for Queued {}
+
+impl PartialOrd for Queued {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Queued {
+    #[inline]
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        (other.time, other.seq).cmp(&(self.time, self.seq))
+    }
 }
 
 impl EventQueue {
     pub fn push(&mut self, time: Cycle, ev: Event) {
         self.seq += 1;
-        self.heap.push(Reverse((time, self.seq, ev)));
+        self.heap.push(Queued {
+            time,
+            seq: self.seq,
+            ev,
+        });
     }
     pub fn peek_time(&self) -> Cycle {
-        self.heap.peek().map_or(NEVER, |Reverse((t, _, _))| *t)
+        self.heap.peek().map_or(NEVER, |q| q.time)
     }
     pub fn peek(&self) -> Option<(Cycle, Event)> {
-        self.heap.peek().map(|Reverse((t, _, e))| (*t, *e))
+        self.heap.peek().map(|q| (q.time, q.ev))
     }
     pub fn pop(&mut self) -> Option<(Cycle, Event)> {
-        self.heap.pop().map(|Reverse((t, _, e))| (t, e))
+        self.heap.pop().map(|q| (q.time, q.ev))
     }
 }
 
