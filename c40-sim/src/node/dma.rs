@@ -235,7 +235,7 @@ impl Dma {
     }
 
     /// The earliest cycle at which some half can next act, or NEVER.
-    pub(crate) fn next_action(&mut self, bus: &mut dyn DmaBus) -> Cycle {
+    pub(crate) fn next_action<B: DmaBus + ?Sized>(&mut self, bus: &mut B) -> Cycle {
         let mut t = NEVER;
         let mut running = self.running;
         while running != 0 {
@@ -254,11 +254,11 @@ impl Dma {
     }
 
     /// Runs the coprocessor up to cycle `now`.
-    pub(crate) fn advance(
+    pub(crate) fn advance<B: DmaBus + ?Sized>(
         &mut self,
         now: Cycle,
         die: Die,
-        bus: &mut dyn DmaBus,
+        bus: &mut B,
     ) -> Result<(), Fault> {
         const N: usize = CHANNELS as usize;
         let fixed = self.ch[0].regs[0] & ctrl::PRIORITY_MODE != 0;
@@ -316,13 +316,13 @@ impl Dma {
 
     /// One access by half `aux` of channel `n` at cycle `t`: its cost, or `None` if it
     /// cannot act (stopped or stalled).
-    fn step(
+    fn step<B: DmaBus + ?Sized>(
         &mut self,
         n: usize,
         aux: bool,
         t: Cycle,
         die: Die,
-        bus: &mut dyn DmaBus,
+        bus: &mut B,
     ) -> Result<Option<Cycle>, Fault> {
         // The registers are read where they are: an access changes them only as it
         // finishes, after its last read of them.

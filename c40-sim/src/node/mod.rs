@@ -113,8 +113,26 @@ impl NodeCore {
     /// §9 item 8); like the C3x, the lowest vector offset wins: NMI, TINT0, IIOF0–3, the
     /// comm-port events, DMAINT0–5, TINT1.
     pub(crate) fn pending_latched(&self) -> Option<Interrupt> {
+        /// Every IIF flag bit: each latched source below needs its own (IIOFn also its
+        /// FUNC and EIIOF bits), so with none set nothing is pending.
+        const FLAGS: u32 = Iif::NMI_FLAG
+            | Iif::TINT0_FLAG
+            | Iif::TINT1_FLAG
+            | Iif::flag(0)
+            | Iif::flag(1)
+            | Iif::flag(2)
+            | Iif::flag(3)
+            | Iif::dmaint_flag(0)
+            | Iif::dmaint_flag(1)
+            | Iif::dmaint_flag(2)
+            | Iif::dmaint_flag(3)
+            | Iif::dmaint_flag(4)
+            | Iif::dmaint_flag(5);
         let iif = self.regs.iif;
         let iie = self.regs.iie;
+        if iif.0 & FLAGS == 0 {
+            return None;
+        }
         if iif.has(Iif::NMI_FLAG) {
             return Some(Interrupt::Nmi);
         }
