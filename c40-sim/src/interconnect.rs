@@ -187,7 +187,7 @@ impl World {
                     }
                     break;
                 }
-                self.links[l].link.process_through(n);
+                self.links[l].link.process_next(n);
                 for &end in waiting_ends {
                     if let Some(w) = self.wake_time(l, end) {
                         // The waiter acts at w: nothing at w or later may be processed.

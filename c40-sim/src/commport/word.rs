@@ -206,6 +206,14 @@ impl WordLink {
         }
     }
 
+    /// Processes cycle `n`, which is the link's [`next_activity`](Self::next_activity):
+    /// what `process_through(n)` does, without looking for that cycle again.
+    pub fn process_next(&mut self, n: Cycle) {
+        debug_assert_eq!(n, self.next_activity());
+        self.step(n);
+        self.frontier = n + 1;
+    }
+
     fn apply(&mut self, e: End, a: Action) {
         let s = &mut self.ends[e.index()];
         match a {
