@@ -179,6 +179,24 @@ impl Dma {
                 None => {}
             }
         }
+        // The mask must follow every change of a half's `stalled` (`note_phases`): the
+        // debug builds, which the test suite runs, check it against all twelve halves.
+        debug_assert_eq!((i, o), self.stalled_ports_by_scan(), "stale stalled mask");
+        (i, o)
+    }
+
+    /// [`stalled_ports`](Self::stalled_ports) from every half, without the mask.
+    fn stalled_ports_by_scan(&self) -> (u8, u8) {
+        let (mut i, mut o) = (0, 0);
+        for c in &self.ch {
+            for h in [&c.primary, &c.aux] {
+                match h.stalled {
+                    Some((true, p)) => i |= 1 << p,
+                    Some((false, p)) => o |= 1 << p,
+                    None => {}
+                }
+            }
+        }
         (i, o)
     }
 
