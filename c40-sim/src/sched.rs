@@ -520,22 +520,13 @@ impl World {
         let Some((time, Event::DmaStep { node: n, token })) = self.events.peek() else {
             return None;
         };
-        if n != node {
+        if n != node || self.next_runnable().is_some_and(|(_, t)| t < time) {
             return None;
         }
-        let slot = &self.slots[node];
-        if slot.dma.token != token
-            || slot.dma.queued == NEVER
-            || !matches!(slot.status, Status::Runnable | Status::Waiting(_))
-        {
-            return None;
-        }
-        if self.next_runnable().is_some_and(|(_, t)| t < time) {
-            return None;
-        }
+        // The run loop would pop this event next and serve it if `take_dma_step` says so
+        // (a stale one it drops the same way).
         self.events.pop();
-        self.slots[node].dma.queued = NEVER;
-        Some(time)
+        self.take_dma_step(node, token).then_some(time)
     }
 
     /// A DmaStep event is current (its token matches): mark it taken.
