@@ -357,8 +357,9 @@ impl fmt::Display for MemoryShortfall {
 /// Why a run could not be done, or did not finish.
 #[derive(Debug)]
 pub enum RunError {
-    /// The scene file is bad.
-    Scene(nff::NffError),
+    /// The scene file is bad (boxed: the reader's error, with its file and line, is the
+    /// largest variant, and every `Result` of a run would carry its size).
+    Scene(Box<nff::NffError>),
     /// The scene is beyond what the firmware takes.
     SceneLimit(String),
     /// The topology file is bad or the generator refused.
@@ -1187,11 +1188,11 @@ impl TraceSink for Sinks {
 pub fn load_scene(path: Option<&Path>) -> Result<(Scene, String, Vec<String>), RunError> {
     let (parsed, name) = match path {
         Some(p) => (
-            nff::read_file(p).map_err(RunError::Scene)?,
+            nff::read_file(p).map_err(|e| RunError::Scene(Box::new(e)))?,
             p.display().to_string(),
         ),
         None => (
-            nff::parse_str(THESIS_20, "thesis-20.nff").map_err(RunError::Scene)?,
+            nff::parse_str(THESIS_20, "thesis-20.nff").map_err(|e| RunError::Scene(Box::new(e)))?,
             THESIS_20_NAME.to_string(),
         ),
     };
@@ -1846,6 +1847,6 @@ mod quantum_plan_tests {
         let (q, why) = plan_quantum(&grid, &whole);
         assert_eq!(q, c40_sim::EXCHANGE_QUANTUM);
         assert!(why.contains("forwarded"), "{why}");
-        assert!(c40_sim::EXCHANGE_QUANTUM < c40_sim::DEFAULT_QUANTUM);
+        const { assert!(c40_sim::EXCHANGE_QUANTUM < c40_sim::DEFAULT_QUANTUM) };
     }
 }

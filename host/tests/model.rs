@@ -287,7 +287,7 @@ fn tmp(name: &str) -> PathBuf {
 fn bad_input_is_an_error_naming_what() {
     let d = tmp("bad");
     // No result files.
-    let e = model::fit_files(&[d.clone()], "", FitOptions::default()).unwrap_err();
+    let e = model::fit_files(std::slice::from_ref(&d), "", FitOptions::default()).unwrap_err();
     assert!(e.contains("no result files"), "{e}");
     // Not JSON: the file, line and column.
     std::fs::write(d.join("a.json"), "{\n  \"format\": 3,\n").unwrap();
@@ -314,13 +314,20 @@ fn bad_input_is_an_error_naming_what() {
         )
         .unwrap();
     }
-    let e = model::fit_files(&[d2.clone()], "workers=40", FitOptions::default()).unwrap_err();
+    let e = model::fit_files(
+        std::slice::from_ref(&d2),
+        "workers=40",
+        FitOptions::default(),
+    )
+    .unwrap_err();
     assert!(e.contains("no training frame"), "{e}");
-    let e = model::fit_files(&[d2.clone()], "", FitOptions::default()).unwrap_err();
+    let e = model::fit_files(std::slice::from_ref(&d2), "", FitOptions::default()).unwrap_err();
     assert!(e.contains("Equation 5 needs T"), "{e}");
-    let e = model::fit_files(&[d2.clone()], "", FitOptions { from_frame: 0 }).unwrap_err();
+    let e =
+        model::fit_files(std::slice::from_ref(&d2), "", FitOptions { from_frame: 0 }).unwrap_err();
     assert!(e.contains("from 1"), "{e}");
-    let e = model::fit_files(&[d2.clone()], "workers", FitOptions::default()).unwrap_err();
+    let e =
+        model::fit_files(std::slice::from_ref(&d2), "workers", FitOptions::default()).unwrap_err();
     assert!(e.contains("KEY=VALUES"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
     let _ = std::fs::remove_dir_all(&d2);
@@ -336,7 +343,12 @@ fn a_fit_writes_json_and_charts() {
         )
         .unwrap();
     }
-    let (runs, f) = model::fit_files(&[d.clone()], "workers=1-3", FitOptions::default()).unwrap();
+    let (runs, f) = model::fit_files(
+        std::slice::from_ref(&d),
+        "workers=1-3",
+        FitOptions::default(),
+    )
+    .unwrap();
     assert_eq!(runs.len(), 5);
     let v: serde_json::Value = serde_json::from_str(&f.to_json()).unwrap();
     assert_eq!(v["format"], "ppds-model-fit");
@@ -355,7 +367,12 @@ fn a_fit_writes_json_and_charts() {
         );
     }
     // Same input, same fit.
-    let (_, g) = model::fit_files(&[d.clone()], "workers=1-3", FitOptions::default()).unwrap();
+    let (_, g) = model::fit_files(
+        std::slice::from_ref(&d),
+        "workers=1-3",
+        FitOptions::default(),
+    )
+    .unwrap();
     assert_eq!(f.to_json(), g.to_json());
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -427,8 +427,11 @@ fn the_perfetto_json_is_valid_with_nested_slices_and_paired_flows() {
         assert_eq!(events.len() as u64, stats.events);
         assert_eq!(v["otherData"]["seed"], 0);
         // Every event has a known phase, a pid, and (but metadata) a timestamp.
-        let mut tracks: BTreeMap<(u64, u64), Vec<(i64, i64, String)>> = BTreeMap::new();
-        let mut flows: BTreeMap<u64, Vec<(&str, (u64, u64), i64)>> = BTreeMap::new();
+        // (pid, tid) → its slices (ts, dur, name); flow id → its (phase, track, ts).
+        type Tracks = BTreeMap<(u64, u64), Vec<(i64, i64, String)>>;
+        type Flows<'a> = BTreeMap<u64, Vec<(&'a str, (u64, u64), i64)>>;
+        let mut tracks: Tracks = BTreeMap::new();
+        let mut flows: Flows = BTreeMap::new();
         let mut names = Vec::new();
         for e in events {
             let ph = e["ph"].as_str().unwrap();

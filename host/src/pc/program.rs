@@ -654,7 +654,7 @@ mod tests {
         feed(&mut p, &msg(MsgType::Image, &[2]), &mut t);
         feed(&mut p, &msg(MsgType::Pack, &[]), &mut t);
         let mut long = Header::new(PC, MsgType::Image, 3, 1000).words().to_vec();
-        long.extend(std::iter::repeat(0).take(1000));
+        long.extend(std::iter::repeat_n(0, 1000));
         feed(&mut p, &long, &mut t);
         let mut other = Header::new(2, MsgType::FrameDone, 1, 2).words().to_vec();
         other.extend([0, 0]);

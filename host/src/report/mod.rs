@@ -714,8 +714,7 @@ impl Report {
     pub fn add_check(&mut self, full: &Report, errors: &[crate::image::Comparison]) {
         let timed = self.run.backend == "timed";
         let n = self.frames.len().min(full.frames.len()).min(errors.len());
-        for k in 0..n {
-            let c = &errors[k];
+        for (k, c) in errors.iter().enumerate().take(n) {
             let f = full.frames[k].seconds;
             let own = self.frames[k].seconds;
             self.frames[k].check = Some(FrameCheck {

@@ -189,7 +189,7 @@ pub fn write_perfetto<R: Read + Seek, W: Write>(
     let mut stats = PerfettoStats::default();
 
     // Names.
-    for n in 0..header.nodes {
+    for (n, node) in nodes.iter().enumerate() {
         w.meta(
             node_pid(n),
             None,
@@ -214,7 +214,7 @@ pub fn write_perfetto<R: Read + Seek, W: Write>(
             "thread_sort_index",
             json!({ "sort_index": 1 }),
         )?;
-        for &ch in nodes[n].dma.keys() {
+        for &ch in node.dma.keys() {
             let tid = 10 + ch as u64;
             w.meta(
                 node_pid(n),
@@ -378,8 +378,9 @@ pub fn write_perfetto<R: Read + Seek, W: Write>(
             }
         }
     }
-    // msg → (track, span) of its send and receive slices after nesting.
-    let mut placed: BTreeMap<usize, [Option<(Track, Cycle, Cycle)>; 2]> = BTreeMap::new();
+    // msg → (track, span) of its send [0] and receive [1] slices after nesting.
+    type Placed = [Option<(Track, Cycle, Cycle)>; 2];
+    let mut placed: BTreeMap<usize, Placed> = BTreeMap::new();
     for (track, spans) in per_track {
         for s in nest(spans) {
             let Span {
