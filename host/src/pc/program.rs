@@ -48,7 +48,8 @@ pub struct FrameTiming {
     pub pixels_reported: u32,
     /// Pixels that arrived in IMAGE blocks.
     pub pixels_received: u64,
-    /// IMAGE blocks that arrived.
+    /// IMAGE messages that arrived (a block forwarded through other nodes comes as several:
+    /// `Report`'s `blocks_received`).
     pub blocks: u64,
     /// Host seconds from the start of the run to this frame's end.
     pub wall_seconds: f64,

@@ -238,7 +238,10 @@ pub struct Period {
     pub root_done: Option<Cycle>,
     /// Pixels the PC received: the pixels traced (re-traced, with coherence) in the frame.
     pub pixels_received: Option<u64>,
-    /// IMAGE blocks the PC received.
+    /// IMAGE messages the PC received. A worker next to the root sends a block as one
+    /// IMAGE (the thesis's message); one further away sends IMAGEs of sub-rectangles that
+    /// fit the forwarding nodes' landing buffers (`ppds_node`), so on a grid this exceeds
+    /// the blocks the workers traced (their `blocks`).
     pub blocks_received: Option<u64>,
     /// `1 − pixels_received ÷ image pixels`: the share of the image not re-traced (thesis
     /// §6.1's coherence; 0 for a full re-render, and for the first frame).

@@ -82,7 +82,7 @@ pub fn render(r: &Report) -> String {
     frame_row(&mut out, "total", &r.totals);
     let _ = writeln!(
         out,
-        "  traced: pixels traced (re-traced) in the frame; coh: 1 − traced ÷ image (thesis §6.1); blocks: IMAGE blocks;\n  compute and wait: mean over workers, % of the frame; links ms: word transfer summed over links;\n  bytes/rate: printer-port bytes ÷ {} B/s in ms (frame 1 includes loading the scene)",
+        "  traced: pixels traced (re-traced) in the frame; coh: 1 − traced ÷ image (thesis §6.1); blocks: IMAGE messages (on a grid a forwarded block is several);\n  compute and wait: mean over workers, % of the frame; links ms: word transfer summed over links;\n  bytes/rate: printer-port bytes ÷ {} B/s in ms (frame 1 includes loading the scene)",
         i.printer_port_bytes_per_second
     );
     let _ = writeln!(
