@@ -1,4 +1,7 @@
-//! Message I/O over a comm port, as the thesis's `in_word`/`out_word`/`send` do.
+//! Polled message I/O over a comm port, as the thesis's `in_word`/`send`/`forward` do: one
+//! FIFO access per word, the CPU stalling on an empty or full FIFO. The project's firmware
+//! moves messages by DMA and interrupt (`crate::mailbox`); these loops serve the test
+//! firmware of the host's tests (timing of a port, the report, the trace exports).
 
 use crate::message::{Header, HEADER_WORDS};
 use c40::cost::Overhead;
@@ -12,13 +15,6 @@ pub fn in_word<M: Machine>(m: &mut M, port: u8) -> u32 {
     m.read(input_fifo(port))
 }
 
-/// Writes one word to a port's output FIFO (`out_word(word, port)`).
-#[inline]
-pub fn out_word<M: Machine>(m: &mut M, port: u8, w: u32) {
-    m.charge(Overhead::Call);
-    m.write(output_fifo(port), w);
-}
-
 /// Reads a message header.
 pub fn read_header<M: Machine>(m: &mut M, port: u8) -> Header {
     let mut w = [0u32; HEADER_WORDS];
@@ -26,20 +22,6 @@ pub fn read_header<M: Machine>(m: &mut M, port: u8) -> Header {
         *x = in_word(m, port);
     }
     Header::from_words(w)
-}
-
-/// Sends a header and a payload read from memory at `payload_addr` (`send(node, data,
-/// len, type)`): the loop the thesis's `send` runs, one FIFO write per word.
-pub fn send_from_memory<M: Machine>(m: &mut M, port: u8, header: Header, payload_addr: u32) {
-    m.charge(Overhead::Call);
-    for w in header.words() {
-        m.write(output_fifo(port), w);
-    }
-    for i in 0..header.length {
-        let w = m.read(payload_addr.wrapping_add(i));
-        m.write(output_fifo(port), w);
-        m.charge(Overhead::LoopIteration);
-    }
 }
 
 /// Sends a header and a payload given as words (values the firmware holds in registers).
