@@ -419,12 +419,31 @@ fn balls_4_with_pages_of_two_budgets_gives_the_same_pixels_through_many_eviction
         (0, 0),
         "pixels traced again: evictions need no restart"
     );
-    for s in [&a, &b] {
+    for (s, words) in [(&a, 128u64), (&b, 384)] {
+        // A slot is the page budget plus its header: the most pages a cache holds.
+        let most_resident = LARGEST_CACHE / (words + pager::slot::HEADER as u64);
         for n in s.report.totals.nodes.iter().filter(|n| n.pixels > 0) {
             assert!(
                 n.page_words > LARGEST_CACHE,
                 "a worker received {} page words: too few to have evicted",
                 n.page_words
+            );
+            // The report's evictions (`note::PAGE_EVICT`): the cache starts empty, so
+            // what was requested and not evicted is resident at the end, and no more
+            // than the slots can be.
+            assert!(
+                n.page_evictions > 0 && n.page_evictions <= n.page_requests,
+                "node {}: {} evictions for {} requests",
+                n.node,
+                n.page_evictions,
+                n.page_requests
+            );
+            assert!(
+                n.page_requests - n.page_evictions <= most_resident,
+                "node {}: {} requested, {} evicted: more resident than {most_resident} slots",
+                n.node,
+                n.page_requests,
+                n.page_evictions
             );
         }
     }

@@ -751,12 +751,16 @@ impl<S: Scalar, M: Machine> Pager<M> for NodePager<'_, S> {
                 }
             }
         };
-        let Some(s) = slots.claim(m, self.clock, link, up, self.shadow) else {
+        let Some((s, evicted)) = slots.claim_counting(m, self.clock, link, up, self.shadow) else {
             m.fault(
                 "the cache cannot hold the pages one search needs (pages)",
                 (slots.top - slots.base) / slots.size,
             )
         };
+        if evicted > 0 {
+            // An annotation costs no cycle and is no machine call (no interrupt point).
+            m.annotate(note::PAGE_EVICT, evicted);
+        }
         m.write(G_CACHE_TOP, slots.top);
         let top = s + slot::HEADER;
         m.write(G_PAGE_DEST, top);

@@ -101,4 +101,7 @@ pub mod note {
     pub const PAGE_REQUEST: u32 = 19;
     /// Worker: a page arrived (value: words).
     pub const PAGE_IN: u32 = 20;
+    /// Worker: a full page cache made room for a page (value: pages evicted, the victim
+    /// and the pages reached only through it).
+    pub const PAGE_EVICT: u32 = 21;
 }

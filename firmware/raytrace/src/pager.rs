@@ -394,7 +394,22 @@ impl Slots {
         up: Addr,
         shadow: (Addr, u32),
     ) -> Option<Addr> {
+        self.claim_counting(m, clock, link, up, shadow)
+            .map(|(s, _)| s)
+    }
+
+    /// [`claim`](Self::claim), with the pages it evicted to make room (0 when a new or a
+    /// free slot served): the same work, for the node's statistics.
+    pub fn claim_counting<M: Machine>(
+        &mut self,
+        m: &mut M,
+        clock: u32,
+        link: Addr,
+        up: Addr,
+        shadow: (Addr, u32),
+    ) -> Option<(Addr, u32)> {
         m.charge(Overhead::Call);
+        let mut evicted = 0;
         let s = if self.top.saturating_add(self.size) <= self.end {
             let s = self.top;
             self.top += self.size;
@@ -425,7 +440,7 @@ impl Slots {
             match (free, victim) {
                 (Some(s), _) => s,
                 (None, Some((s, _))) => {
-                    self.evict(m, s, shadow);
+                    evicted = self.evict(m, s, shadow);
                     s
                 }
                 (None, None) => return None,
@@ -435,7 +450,7 @@ impl Slots {
         m.write(s + slot::LINK, link);
         m.write(s + slot::UP, up);
         m.write(s + slot::STAMP, clock);
-        Some(s)
+        Some((s, evicted))
     }
 
     /// Evicts the page in slot `victim` and every page linked from a page evicted (they

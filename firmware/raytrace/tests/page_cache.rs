@@ -67,8 +67,17 @@ fn the_least_recently_entered_page_goes_and_never_one_the_search_is_in() {
     let before = m.mem.clone();
     assert_eq!(s.claim(&mut m, 7, LINKS + 4, 0, (SHADOW, 4)), None);
     assert_eq!(m.mem, before, "a refused claim changes nothing");
-    // Search 8 may evict any: the first of the equally old.
-    assert_eq!(claim_root(&mut m, &mut s, 8, 4), Some(a));
+    // Search 8 may evict any: the first of the equally old, and says it evicted one.
+    assert_eq!(
+        s.claim_counting(&mut m, 8, LINKS + 4, 0, (SHADOW, 4)),
+        Some((a, 1))
+    );
+    // A free slot evicts nothing: free b's by evicting it directly, then claim.
+    assert_eq!(s.evict(&mut m, b, (SHADOW, 4)), 1);
+    assert_eq!(
+        s.claim_counting(&mut m, 9, LINKS + 5, 0, (SHADOW, 4)),
+        Some((b, 0))
+    );
     assert!(m.count(Overhead::LoopIteration) > 0 && m.count(Overhead::Call) > 0);
 }
 

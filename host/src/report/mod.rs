@@ -147,6 +147,9 @@ pub struct NodePeriod {
     pub page_requests: u64,
     /// Words of pages received.
     pub page_words: u64,
+    /// Pages evicted from the worker's full page cache (a victim and the pages reached
+    /// only through it).
+    pub page_evictions: u64,
 }
 
 /// One link over a period.
@@ -504,6 +507,7 @@ impl Report {
                         memory_in_words: wk.memory_in_words,
                         retraced: wk.retraced,
                         page_requests: wk.page_requests,
+                        page_evictions: wk.page_evictions,
                         page_words: wk.page_words,
                     }
                 })

@@ -66,6 +66,8 @@ pub struct NodeAcc {
     pub page_requests: u64,
     /// Words of pages received (`note::PAGE_IN`).
     pub page_words: u64,
+    /// Pages evicted from a full cache (`note::PAGE_EVICT`).
+    pub page_evictions: u64,
 }
 
 /// One link's figures over a period.
@@ -135,6 +137,7 @@ impl PeriodAcc {
                 n.retraced += o.retraced;
                 n.page_requests += o.page_requests;
                 n.page_words += o.page_words;
+                n.page_evictions += o.page_evictions;
             }
         }
         for (i, o) in other.links.iter().enumerate() {
@@ -529,6 +532,7 @@ impl TraceSink for ReportSink {
                     note::RETRACE => n.retraced += value as u64,
                     note::PAGE_REQUEST => n.page_requests += 1,
                     note::PAGE_IN => n.page_words += value as u64,
+                    note::PAGE_EVICT => n.page_evictions += value as u64,
                     _ => {}
                 }
             }

@@ -197,14 +197,18 @@ pub fn render(r: &Report) -> String {
     }
 
     if i.vm == "pages" {
-        // The page-granular virtual memory: requests and words per worker and frame.
-        let _ = writeln!(out, "\npage requests / page words received, per worker");
+        // The page-granular virtual memory: requests, words and evictions per worker and
+        // frame.
+        let _ = writeln!(
+            out,
+            "\npage requests / page words received / pages evicted, per worker"
+        );
         let row = |label: &str, p: &Period| {
             let cells: Vec<String> = p
                 .nodes
                 .iter()
                 .filter(|n| n.role == "worker")
-                .map(|n| format!("{}/{}", n.page_requests, n.page_words))
+                .map(|n| format!("{}/{}/{}", n.page_requests, n.page_words, n.page_evictions))
                 .collect();
             format!("{label:>6}  {}", cells.join("  "))
         };
