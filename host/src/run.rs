@@ -1652,27 +1652,54 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
         pc: &pc_results,
         card: card_stats,
         error,
-        host: HostFigures {
-            wall_seconds,
-            frames_written: written
-                .paths
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect(),
-            ..HostFigures::default()
-        },
+        host: host_figures(wall_seconds, &written),
     });
     drop(sink_ref);
+    conclude(
+        rep,
+        opts.json.as_deref(),
+        pc_results.stop_sent,
+        frames_kept,
+        written,
+        scene_warnings,
+    )
+}
+
+/// The host's figures a run knows when it ends (the peak RSS is read last, by
+/// [`conclude`]).
+fn host_figures(wall_seconds: f64, written: &Written) -> HostFigures {
+    HostFigures {
+        wall_seconds,
+        frames_written: written
+            .paths
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect(),
+        ..HostFigures::default()
+    }
+}
+
+/// The end of every run, timed or functional: the peak RSS into the report, the report
+/// written as JSON when asked, and the summary as the result: `Ok` when the run finished
+/// and the PC sent STOP, else [`RunError::Failed`] with everything it produced.
+fn conclude(
+    mut rep: Report,
+    json: Option<&Path>,
+    stop_sent: bool,
+    frames: Vec<Frame>,
+    written: Written,
+    scene_warnings: Vec<String>,
+) -> Result<RunSummary, RunError> {
     rep.host.peak_rss_kib = report::peak_rss_kib();
-    if let Some(path) = &opts.json {
+    if let Some(path) = json {
         std::fs::write(path, rep.to_json() + "\n").map_err(|e| {
             RunError::Io(format!("{}: cannot write the report: {e}", path.display()))
         })?;
     }
-    let ok = rep.outcome.ok && pc_results.stop_sent;
+    let ok = rep.outcome.ok && stop_sent;
     let summary = RunSummary {
         report: rep,
-        frames: frames_kept,
+        frames,
         written,
         scene_warnings,
     };
@@ -1748,37 +1775,19 @@ fn run_functional<F: Firmware>(
         pc: &pc_results,
         card: card_stats,
         error,
-        host: HostFigures {
-            wall_seconds,
-            frames_written: written
-                .paths
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect(),
-            ..HostFigures::default()
-        },
+        host: host_figures(wall_seconds, &written),
     });
     // No time: the PC's frame timings count the card's own clock, not the board's.
     rep.host.emulated_seconds = 0.0;
     rep.host.real_time_factor = 0.0;
-    rep.host.peak_rss_kib = report::peak_rss_kib();
-    if let Some(path) = s.json {
-        std::fs::write(path, rep.to_json() + "\n").map_err(|e| {
-            RunError::Io(format!("{}: cannot write the report: {e}", path.display()))
-        })?;
-    }
-    let ok = rep.outcome.ok && pc_results.stop_sent;
-    let summary = RunSummary {
-        report: rep,
-        frames: frames_kept,
+    conclude(
+        rep,
+        s.json,
+        pc_results.stop_sent,
+        frames_kept,
         written,
-        scene_warnings: s.scene_warnings,
-    };
-    if ok {
-        Ok(summary)
-    } else {
-        Err(RunError::Failed(Box::new(summary)))
-    }
+        s.scene_warnings,
+    )
 }
 
 /// The card's counts without its clock: bytes and runs stay, cycles go (a functional
