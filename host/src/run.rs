@@ -1643,7 +1643,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     let error = outcome.result.as_ref().err().map(|e| e.to_string());
     let (reserved_root, reserved_worker) = firmware.reserved_words();
     let sink_ref = sink.borrow();
-    let mut rep = Report::build(ReportInputs {
+    let rep = Report::build(ReportInputs {
         info,
         sink: &sink_ref,
         nodes,

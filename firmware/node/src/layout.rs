@@ -17,6 +17,7 @@
 
 use c40::memmap::{Addr, LOCAL_SRAM_BASE, LOCAL_SRAM_WORDS};
 use ppds_protocol::mailbox::{MAILBOX_WORDS, STREAM_WORDS};
+use ppds_protocol::net::NetConfig;
 use ppds_protocol::pool::Pool;
 use ppds_protocol::MAX_NODES;
 
@@ -118,7 +119,7 @@ pub(crate) const FLAG_LOBJ: u32 = 2;
 pub(crate) const FLAG_STOP: u32 = 4;
 /// The node's configuration, for the interrupt routines.
 pub(crate) const CFG: Addr = G + G_WORDS;
-const CFG_WORDS: u32 = 4 + MAX_NODES as u32;
+const CFG_WORDS: u32 = NetConfig::WORDS;
 pub(crate) const MAILBOX: Addr = CFG + CFG_WORDS;
 /// The stream descriptors of the two IMAGE buffers.
 pub(crate) const IMAGE_DESC: Addr = MAILBOX + MAILBOX_WORDS;

@@ -94,7 +94,7 @@ impl<S: Scalar> Worker<S> {
     pub fn run<M: Machine>(self, m: &mut M) {
         let net = self.cfg.net;
         let pages = self.pages;
-        save_net(m, &net);
+        net.save(m, CFG);
         for a in G..G + G_WORDS {
             m.write(a, 0);
         }
@@ -378,30 +378,6 @@ pub(crate) fn load4<M: Machine>(m: &mut M, a: Addr) -> [u32; 4] {
 pub(crate) fn store4<M: Machine>(m: &mut M, a: Addr, w: [u32; 4]) {
     for (i, v) in w.into_iter().enumerate() {
         m.write(a + i as u32, v);
-    }
-}
-
-fn save_net<M: Machine>(m: &mut M, net: &NetConfig) {
-    m.write(CFG, net.me);
-    m.write(CFG + 1, net.root);
-    m.write(CFG + 2, net.nodes);
-    m.write(CFG + 3, net.pc_port as u32);
-    for (i, &p) in net.routes.iter().enumerate() {
-        m.write(CFG + 4 + i as u32, p as u32);
-    }
-}
-
-fn load_net<M: Machine>(m: &mut M) -> NetConfig {
-    let mut routes = [ppds_protocol::NO_ROUTE; MAX_NODES];
-    for (i, r) in routes.iter_mut().enumerate() {
-        *r = m.read(CFG + 4 + i as u32) as u8;
-    }
-    NetConfig {
-        me: m.read(CFG),
-        root: m.read(CFG + 1),
-        nodes: m.read(CFG + 2),
-        routes,
-        pc_port: m.read(CFG + 3) as u8,
     }
 }
 
@@ -880,7 +856,7 @@ fn serve_pages<S: Scalar, M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox) 
 fn dmaint_paged<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
     dmaint::<M, PORT>(m);
     if m.read(G_BUILT) == 1 && m.read(G_PAGE_NPENDING) != 0 {
-        let net = load_net(m);
+        let net = NetConfig::load(m, CFG);
         let mb = Mailbox::at(MAILBOX);
         serve_pages::<S, M>(m, &net, &mb);
     }
@@ -892,7 +868,7 @@ fn dmaint<M: Machine, const PORT: u8>(m: &mut M) {
     let mb = Mailbox::at(MAILBOX);
     mb.on_dmaint(m, PORT);
     if m.read(G_BUILT) == 1 && (0..4).any(|k| m.read(G_REQ_PENDING + k) != 0) {
-        let net = load_net(m);
+        let net = NetConfig::load(m, CFG);
         serve_pending(m, &net, &mb);
     }
 }
@@ -932,7 +908,7 @@ fn read_vec<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor) -> Vec3<S> {
 /// reads what the FIFO holds and forwards what is not for this node; [`NodeRx`] says
 /// where this node's messages go and handles each once it is all in memory.
 fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
-    let net = load_net(m);
+    let net = NetConfig::load(m, CFG);
     let mb = Mailbox::at(MAILBOX);
     mailbox::drain(m, &net, &mb, PORT, &NodeRx::<S>(PhantomData));
 }
@@ -962,7 +938,7 @@ impl<S: Scalar, M: Machine> Receiver<M> for NodeRx<S> {
             page_in(m, h, prefix);
             return;
         }
-        let net = load_net(m);
+        let net = NetConfig::load(m, CFG);
         let mb = Mailbox::at(MAILBOX);
         handle::<S, M>(m, &net, &mb, h, payload);
     }

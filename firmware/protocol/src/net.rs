@@ -50,6 +50,38 @@ impl NetConfig {
     pub fn worker_count(&self) -> u32 {
         self.nodes.saturating_sub(1)
     }
+
+    /// Words [`save`](Self::save) writes: the four ids and ports, then the route table.
+    pub const WORDS: u32 = 4 + MAX_NODES as u32;
+
+    /// Stores the configuration at `at` in the node's memory (the program keeps it there
+    /// so its interrupt routines can read it): me, root, nodes, the PC port, then one
+    /// word per route.
+    pub fn save<M: c40::Machine>(&self, m: &mut M, at: c40::memmap::Addr) {
+        m.write(at, self.me);
+        m.write(at + 1, self.root);
+        m.write(at + 2, self.nodes);
+        m.write(at + 3, self.pc_port as u32);
+        for (i, &p) in self.routes.iter().enumerate() {
+            m.write(at + 4 + i as u32, p as u32);
+        }
+    }
+
+    /// Reads back what [`save`](Self::save) stored at `at` (the route table first, as
+    /// the firmware always has).
+    pub fn load<M: c40::Machine>(m: &mut M, at: c40::memmap::Addr) -> NetConfig {
+        let mut routes = [NO_ROUTE; MAX_NODES];
+        for (i, r) in routes.iter_mut().enumerate() {
+            *r = m.read(at + 4 + i as u32) as u8;
+        }
+        NetConfig {
+            me: m.read(at),
+            root: m.read(at + 1),
+            nodes: m.read(at + 2),
+            routes,
+            pc_port: m.read(at + 3) as u8,
+        }
+    }
 }
 
 /// Tags of the firmware's trace annotations ([`c40::Machine::annotate`]), for reports.

@@ -206,7 +206,7 @@ pub struct Root<S> {
 /// plain functions (entries of the vector table), so they read it from memory, as the
 /// thesis's C code read its globals.
 const CFG: Addr = END;
-const CFG_WORDS: u32 = 4 + MAX_NODES as u32;
+const CFG_WORDS: u32 = NetConfig::WORDS;
 
 impl<S: Scalar> Root<S> {
     /// The program with its configuration.
@@ -221,7 +221,7 @@ impl<S: Scalar> Root<S> {
     pub fn run<M: Machine>(self, m: &mut M) {
         let net = self.cfg.net;
         let tiles = self.cfg.tiles;
-        save_net(m, &net);
+        net.save(m, CFG);
         for a in (G..G + 32).chain(G + 0x80..G + 0x90) {
             m.write(a, 0);
         }
@@ -449,30 +449,6 @@ impl<S: Scalar> Root<S> {
 }
 
 use ppds_protocol::mailbox::wait_until as wait_for;
-
-fn save_net<M: Machine>(m: &mut M, net: &NetConfig) {
-    m.write(CFG, net.me);
-    m.write(CFG + 1, net.root);
-    m.write(CFG + 2, net.nodes);
-    m.write(CFG + 3, net.pc_port as u32);
-    for (i, &p) in net.routes.iter().enumerate() {
-        m.write(CFG + 4 + i as u32, p as u32);
-    }
-}
-
-fn load_net<M: Machine>(m: &mut M) -> NetConfig {
-    let mut routes = [ppds_protocol::NO_ROUTE; MAX_NODES];
-    for (i, r) in routes.iter_mut().enumerate() {
-        *r = m.read(CFG + 4 + i as u32) as u8;
-    }
-    NetConfig {
-        me: m.read(CFG),
-        root: m.read(CFG + 1),
-        nodes: m.read(CFG + 2),
-        routes,
-        pc_port: m.read(CFG + 3) as u8,
-    }
-}
 
 const _: () = assert!(CFG + CFG_WORDS <= LOCAL_SRAM_BASE + 0x1_0000);
 
@@ -907,7 +883,7 @@ fn hand_out_job<M: Machine>(
 }
 
 fn unmask<M: Machine>(m: &mut M, port: u8) {
-    let net = load_net(m);
+    let net = NetConfig::load(m, CFG);
     mailbox::release(
         m,
         &net,
@@ -957,7 +933,7 @@ fn read_words<M: Machine>(m: &mut M, c: &mut Cursor, to: Addr, n: u32) {
 /// layer reads what the FIFO holds and forwards what is not for the root; [`RootRx`]
 /// places and handles the root's messages.
 fn cpuint<S: Scalar, M: Machine, const PORT: u8>(m: &mut M) {
-    let net = load_net(m);
+    let net = NetConfig::load(m, CFG);
     let mb = Mailbox::at(MAILBOX);
     mailbox::drain(m, &net, &mb, PORT, &RootRx::<S>(PhantomData));
 }
@@ -1018,7 +994,7 @@ impl<S, M: Machine> Receiver<M> for RootRx<S> {
 
 /// A message for the root, its payload at `payload`.
 fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
-    let net = load_net(m);
+    let net = NetConfig::load(m, CFG);
     let mb = Mailbox::at(MAILBOX);
     let h = *h;
     let mut c = Cursor::new(payload);
