@@ -504,3 +504,39 @@ fn partitioned_shortcut_error_balls_2() {
 fn partitioned_shortcut_error_thesis_20() {
     let _ = partitioned::<F40>("thesis-20.nff");
 }
+
+/// The run report's ray-tracer counts (`work`: the workers' `note::RAYS`, `SHADOW_RAYS`,
+/// `SLAB_TESTS`, `PRIMITIVE_TESTS` annotations) are the tracer's own: one emulated
+/// worker tracing thesis-20 frame 1 builds the same hierarchy over the same objects as
+/// this harness's single-hierarchy render and counts the same rays and tests.
+#[test]
+fn the_run_reports_the_tracers_counts() {
+    let hs = parse("thesis-20.nff");
+    let mut l = load::<C40>(&hs, &all_ids(&hs), 0x1_0000, W, H);
+    let b = whole(&l);
+    let (_, st, _, _) = render::<C40>(&mut l, PixelFormat::Grey, Search::Nearest, &b);
+    let opts = ppds_host::run::RunOptions {
+        scene: Some(format!("{}/../scenes/thesis-20.nff", env!("CARGO_MANIFEST_DIR")).into()),
+        workers: Some(1),
+        frames: Some(1),
+        size: Some((W, H)),
+        ..ppds_host::run::RunOptions::default()
+    };
+    let s = ppds_host::run::run(&opts).unwrap_or_else(|e| panic!("{e}"));
+    let w = &s.report.frames[0].nodes[1];
+    assert_eq!(w.pixels, (W * H) as u64);
+    assert_eq!(
+        (
+            w.work.rays,
+            w.work.shadow_rays,
+            w.work.slab_tests,
+            w.work.primitive_tests
+        ),
+        (st.rays, st.shadow_rays, st.slab_tests, st.primitive_tests),
+        "the report's counts against the tracer's (rays, shadow rays, slab tests, primitive tests)"
+    );
+    assert!(
+        st.slab_tests > st.rays,
+        "a ray meets more than one bounding volume"
+    );
+}

@@ -462,6 +462,8 @@ fn trace_block<S: Scalar, M: Machine>(
     // which memories happen to be cached, so a restart resumes where it stopped.
     let mut next = 0u32;
     let mut retries = 0u32;
+    // The tracer's counts over every attempt (host-side bookkeeping, no C40 work).
+    let mut work = ppds_raytrace::Stats::default();
     'restart: while next < total {
         // A cache emptied to make room leaves the shadow cache pointing at overwritten
         // records: clear it.
@@ -526,6 +528,7 @@ fn trace_block<S: Scalar, M: Machine>(
                             owner,
                         );
                     }
+                    work.add(&tracer.stats());
                     fetch(m, net, mb, owner);
                     m.annotate(note::RETRACE, 1);
                     continue 'restart;
@@ -533,7 +536,15 @@ fn trace_block<S: Scalar, M: Machine>(
                 Err(e) => fail(m, e),
             }
         }
+        work.add(&tracer.stats());
     }
+    // For the report's work per pixel. Annotations cost no cycle and are no machine call
+    // (no interrupt point), so counting changes no time.
+    let clip = |n: u64| n.min(u32::MAX as u64) as u32;
+    m.annotate(note::RAYS, clip(work.rays));
+    m.annotate(note::SHADOW_RAYS, clip(work.shadow_rays));
+    m.annotate(note::SLAB_TESTS, clip(work.slab_tests));
+    m.annotate(note::PRIMITIVE_TESTS, clip(work.primitive_tests));
 }
 
 /// Asks `owner` for its permanent memory and waits until it is in the cache.

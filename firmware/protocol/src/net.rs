@@ -136,4 +136,15 @@ pub mod note {
     /// Worker: a full page cache made room for a page (value: pages evicted, the victim
     /// and the pages reached only through it).
     pub const PAGE_EVICT: u32 = 21;
+
+    // ---- the ray tracer's work (MTV's statistics, `ppds_raytrace::Stats`) ----
+    /// Worker: rays a block cast, primary and secondary, shadow rays not counted
+    /// (value: rays).
+    pub const RAYS: u32 = 22;
+    /// Worker: shadow rays of a block (value: rays).
+    pub const SHADOW_RAYS: u32 = 23;
+    /// Worker: bounding-volume slab tests of a block (value: tests).
+    pub const SLAB_TESTS: u32 = 24;
+    /// Worker: primitive intersection tests of a block (value: tests).
+    pub const PRIMITIVE_TESTS: u32 = 25;
 }

@@ -18,6 +18,7 @@ use crate::pc::card::CardStats;
 use crate::pc::program::PcResults;
 use c40_sim::time::{seconds, Cycle, CYCLES_PER_SECOND};
 use serde::Serialize;
+pub use sink::TracerWork;
 use sink::{end_name, PeriodAcc};
 
 /// The report format's name and version, written into every JSON report.
@@ -150,6 +151,9 @@ pub struct NodePeriod {
     /// Pages evicted from the worker's full page cache (a victim and the pages reached
     /// only through it).
     pub page_evictions: u64,
+    /// The ray tracer's work for the node's pixels (rays, shadow rays, slab and
+    /// primitive tests), counted by the root's frames like `pixels`.
+    pub work: TracerWork,
 }
 
 /// One link over a period.
@@ -508,6 +512,7 @@ impl Report {
                         retraced: wk.retraced,
                         page_requests: wk.page_requests,
                         page_evictions: wk.page_evictions,
+                        work: wk.work,
                         page_words: wk.page_words,
                     }
                 })

@@ -68,6 +68,31 @@ pub struct NodeAcc {
     pub page_words: u64,
     /// Pages evicted from a full cache (`note::PAGE_EVICT`).
     pub page_evictions: u64,
+    /// The ray tracer's work (`note::RAYS`, `SHADOW_RAYS`, `SLAB_TESTS`,
+    /// `PRIMITIVE_TESTS`, counted per block like `pixels`).
+    pub work: TracerWork,
+}
+
+/// What the ray tracer did for a period's pixels (MTV's statistics).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct TracerWork {
+    /// Rays: eye, reflected and refracted.
+    pub rays: u64,
+    /// Shadow rays.
+    pub shadow_rays: u64,
+    /// Bounding-volume slab tests.
+    pub slab_tests: u64,
+    /// Primitive intersection tests.
+    pub primitive_tests: u64,
+}
+
+impl TracerWork {
+    fn add(&mut self, o: &TracerWork) {
+        self.rays += o.rays;
+        self.shadow_rays += o.shadow_rays;
+        self.slab_tests += o.slab_tests;
+        self.primitive_tests += o.primitive_tests;
+    }
 }
 
 /// One link's figures over a period.
@@ -138,6 +163,7 @@ impl PeriodAcc {
                 n.page_requests += o.page_requests;
                 n.page_words += o.page_words;
                 n.page_evictions += o.page_evictions;
+                n.work.add(&o.work);
             }
         }
         for (i, o) in other.links.iter().enumerate() {
@@ -533,6 +559,10 @@ impl TraceSink for ReportSink {
                     note::PAGE_REQUEST => n.page_requests += 1,
                     note::PAGE_IN => n.page_words += value as u64,
                     note::PAGE_EVICT => n.page_evictions += value as u64,
+                    note::RAYS => n.work.rays += value as u64,
+                    note::SHADOW_RAYS => n.work.shadow_rays += value as u64,
+                    note::SLAB_TESTS => n.work.slab_tests += value as u64,
+                    note::PRIMITIVE_TESTS => n.work.primitive_tests += value as u64,
                     _ => {}
                 }
             }

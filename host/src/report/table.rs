@@ -195,6 +195,27 @@ pub fn render(r: &Report) -> String {
             mem
         );
     }
+    // The ray tracer's work per pixel (MTV's statistics, from the workers' annotations):
+    // what a pixel cost in rays and tests, beside what it cost in cycles.
+    let _ = writeln!(
+        out,
+        "\nray tracer per pixel (whole run)\n{:>4} {:>9} {:>7} {:>7} {:>9} {:>10} {:>11}",
+        "node", "pixels", "rays", "shadow", "slab", "primitive", "compute"
+    );
+    for n in r.totals.nodes.iter().filter(|n| n.pixels > 0) {
+        let per = |x: u64| x as f64 / n.pixels as f64;
+        let _ = writeln!(
+            out,
+            "{:>4} {:>9} {:>7.2} {:>7.2} {:>9.1} {:>10.2} {:>11.0}",
+            n.node,
+            n.pixels,
+            per(n.work.rays),
+            per(n.work.shadow_rays),
+            per(n.work.slab_tests),
+            per(n.work.primitive_tests),
+            per(n.compute)
+        );
+    }
 
     if i.vm == "pages" {
         // The page-granular virtual memory: requests, words and evictions per worker and
