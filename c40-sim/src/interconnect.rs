@@ -75,6 +75,7 @@ impl World {
 
     /// The link and end behind a node's port, creating an unconnected one on first use
     /// (ports 0–2 own the token at reset, so the node is end A there).
+    #[inline]
     pub(crate) fn port_link(&mut self, node: NodeId, port: u8) -> (usize, End) {
         if let Some(Some(le)) = self.ports.get(node).map(|p| p[port as usize]) {
             return le;
@@ -90,6 +91,7 @@ impl World {
 
     /// The earliest time anything other than `observer` can next act: the earliest clock
     /// of a runnable node and the earliest pending event.
+    #[inline]
     pub(crate) fn activity_min(&self, observer: Option<NodeId>) -> Cycle {
         let mut h = self.events.peek_time();
         if let (Some(o), Some((running, others))) = (observer, self.running_others) {
@@ -130,6 +132,7 @@ impl World {
     /// Processes link `l` as far as its participants allow, given that `observer` (a
     /// running node at clock `t`) is one of them or not. Then wakes whoever waits on it
     /// and re-schedules its next step.
+    #[inline]
     pub(crate) fn settle_link(&mut self, l: usize, observer: Option<(NodeId, Cycle)>) {
         self.settle_link_for(l, observer, None)
     }
@@ -346,6 +349,7 @@ impl World {
     }
 
     /// What node `node` sees of its port at clock `t` (processing the link first).
+    #[inline]
     pub(crate) fn port_view(&mut self, node: NodeId, port: u8, t: Cycle) -> PortView {
         let (l, end) = self.port_link(node, port);
         self.settle_link(l, Some((node, t)));
@@ -415,12 +419,14 @@ impl World {
 
     /// The earliest cycle at which a node's port can act without arriving late (see
     /// [`WordLink::earliest_action`]).
+    #[inline]
     pub(crate) fn port_earliest_action(&mut self, node: NodeId, port: u8) -> Cycle {
         let (l, end) = self.port_link(node, port);
         self.links[l].link.earliest_action(end)
     }
 
     /// When a waiting node's port condition will hold, as far as is known now.
+    #[inline]
     pub(crate) fn port_ready_at(&mut self, node: NodeId, port: u8, input: bool) -> Option<Cycle> {
         let (l, end) = self.port_link(node, port);
         let link = &self.links[l].link;

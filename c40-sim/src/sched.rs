@@ -15,7 +15,6 @@
 use crate::error::{NodeId, WaitReason};
 use crate::memory::GlobalSram;
 use crate::time::{Cycle, NEVER};
-use std::collections::BinaryHeap;
 
 /// Settings of a run that do not change what the firmware computes, only how exactly
 /// and how fast time is modelled.
@@ -218,60 +217,36 @@ pub(crate) enum Event {
 /// The event queue, ordered by (time, insertion sequence): simultaneous events run in
 /// the order they were scheduled, so every run is reproducible (NeXosim's
 /// `PriorityQueue` rule).
+///
+/// It holds a handful of events (a link step per busy link, a wake-up, DMA step or
+/// device run per participant: at most 14 on the PPDS, 68 on a 27-node grid, measured),
+/// so a sorted vector serves it with fewer host instructions than a heap: the earliest
+/// event is the last element, and a new one goes in front of every event at its time or
+/// earlier (after them in the order), found by binary search; new events mostly fall
+/// near the end, so the insertion moves few of them.
 #[derive(Debug, Default)]
 pub(crate) struct EventQueue {
-    heap: BinaryHeap<Queued>,
-    seq: u64,
-}
-
-/// An event in the queue with its time and insertion sequence. The sequence numbers are
-/// unique, so (time, sequence) orders every pair of entries and the event itself is never
-/// compared; the order is reversed, so that the standard (max-)heap gives the earliest.
-#[derive(Clone, Copy, Debug)]
-struct Queued {
-    time: Cycle,
-    seq: u64,
-    ev: Event,
-}
-
-impl PartialEq for Queued {
-    fn eq(&self, other: &Self) -> bool {
-        (self.time, self.seq) == (other.time, other.seq)
-    }
-}
-
-impl Eq for Queued {}
-
-impl PartialOrd for Queued {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for Queued {
-    #[inline]
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        (other.time, other.seq).cmp(&(self.time, self.seq))
-    }
+    /// Latest first: the next event is the last.
+    queue: Vec<(Cycle, Event)>,
 }
 
 impl EventQueue {
+    #[inline]
     pub fn push(&mut self, time: Cycle, ev: Event) {
-        self.seq += 1;
-        self.heap.push(Queued {
-            time,
-            seq: self.seq,
-            ev,
-        });
+        let i = self.queue.partition_point(|&(t, _)| t > time);
+        self.queue.insert(i, (time, ev));
     }
+    #[inline]
     pub fn peek_time(&self) -> Cycle {
-        self.heap.peek().map_or(NEVER, |q| q.time)
+        self.queue.last().map_or(NEVER, |&(t, _)| t)
     }
+    #[inline]
     pub fn peek(&self) -> Option<(Cycle, Event)> {
-        self.heap.peek().map(|q| (q.time, q.ev))
+        self.queue.last().copied()
     }
+    #[inline]
     pub fn pop(&mut self) -> Option<(Cycle, Event)> {
-        self.heap.pop().map(|q| (q.time, q.ev))
+        self.queue.pop()
     }
 }
 
@@ -411,6 +386,7 @@ impl World {
     }
 
     /// The runnable node with the earliest clock (ties: lowest index).
+    #[inline]
     pub fn next_runnable(&self) -> Option<(NodeId, Cycle)> {
         let mut best: Option<(NodeId, Cycle)> = None;
         for (i, s) in self.slots.iter().enumerate() {
@@ -436,6 +412,7 @@ impl World {
     }
 
     /// Wakes a waiting node at `time` if its wait still carries `token`.
+    #[inline]
     pub fn wake(&mut self, node: NodeId, token: u64, time: Cycle) {
         let slot = &mut self.slots[node];
         if let Status::Waiting(w) = &slot.status {
@@ -490,6 +467,7 @@ impl World {
 
     /// Queues a DmaStep for `node` at `at` (no earlier than the coprocessor is free)
     /// unless one at or before that is pending.
+    #[inline]
     pub fn schedule_dma(&mut self, node: NodeId, at: Cycle) {
         if at == NEVER {
             return;
@@ -516,6 +494,7 @@ impl World {
     /// own next step at the head of the queue can therefore go on at once, without the
     /// round trip through the scheduler: the same step at the same time, in the same
     /// order with everything else.
+    #[inline]
     pub fn take_next_dma_step_of(&mut self, node: NodeId) -> Option<Cycle> {
         let Some((time, Event::DmaStep { node: n, token })) = self.events.peek() else {
             return None;
@@ -530,6 +509,7 @@ impl World {
     }
 
     /// A DmaStep event is current (its token matches): mark it taken.
+    #[inline]
     pub fn take_dma_step(&mut self, node: NodeId, token: u64) -> bool {
         let slot = &mut self.slots[node].dma;
         if slot.token != token || slot.queued == NEVER {

@@ -112,6 +112,7 @@ impl WordLink {
 
     /// The earliest cycle at which `end` can submit its next action without breaking the
     /// link's order: the frontier, or its last pending action's cycle if later.
+    #[inline]
     pub fn earliest_action(&self, end: End) -> Cycle {
         let s = &self.ends[end.index()];
         s.pending
@@ -121,6 +122,7 @@ impl WordLink {
 
     /// Submits an end's action at cycle `t`. Actions of one end must come in
     /// non-decreasing cycle order.
+    #[inline]
     pub fn submit(&mut self, end: End, t: Cycle, action: Action) {
         let t = if t < self.frontier {
             self.late += 1;
@@ -143,21 +145,25 @@ impl WordLink {
     }
 
     /// The events produced so far, without taking them.
+    #[inline]
     pub fn events(&self) -> &[LinkEvent] {
         &self.events
     }
 
+    #[inline]
     fn sendable(&self, e: End) -> bool {
         let s = &self.ends[e.index()];
         !s.absent && !s.och && !s.out.is_empty()
     }
 
+    #[inline]
     fn receiver_accepts(&self, r: End) -> bool {
         let s = &self.ends[r.index()];
         !s.absent && !s.ich && s.inp.len() < FIFO_WORDS
     }
 
     /// The next cycle ≥ the frontier at which the link's state can change.
+    #[inline]
     pub fn next_activity(&self) -> Cycle {
         let mut n = NEVER;
         for s in &self.ends {
@@ -183,6 +189,7 @@ impl WordLink {
     }
 
     /// Processes every cycle up to and including `t`.
+    #[inline]
     pub fn process_through(&mut self, t: Cycle) {
         if t == NEVER {
             // Process everything that is determined.
@@ -208,6 +215,7 @@ impl WordLink {
 
     /// Processes cycle `n`, which is the link's [`next_activity`](Self::next_activity):
     /// what `process_through(n)` does, without looking for that cycle again.
+    #[inline]
     pub fn process_next(&mut self, n: Cycle) {
         debug_assert_eq!(n, self.next_activity());
         self.step(n);
@@ -348,6 +356,7 @@ impl WordLink {
     }
 
     /// The word in flight and the cycle it completes, if its completion is determined.
+    #[inline]
     fn in_flight(&self) -> Option<(End, Cycle)> {
         match self.bus {
             Bus::Busy {
@@ -361,6 +370,7 @@ impl WordLink {
 
     /// What `end` sees of its port at cycle `t` (≥ the frontier), after its own actions
     /// submitted so far.
+    #[inline]
     pub fn view(&self, end: End, t: Cycle) -> PortView {
         let s = &self.ends[end.index()];
         let mut input = s.inp.len() as isize - s.pending_reads as isize;
@@ -397,6 +407,7 @@ impl WordLink {
     }
 
     /// The word `end` would read next at cycle `t`, if there is one.
+    #[inline]
     pub fn next_input(&self, end: End, t: Cycle) -> Option<u32> {
         let s = &self.ends[end.index()];
         if let Some(&(v, _)) = s.inp.get(s.pending_reads) {
@@ -412,6 +423,7 @@ impl WordLink {
     }
 
     /// The first cycle at which `end`'s view will show a word to read, if it is known.
+    #[inline]
     pub fn input_ready_at(&self, end: End) -> Option<Cycle> {
         let s = &self.ends[end.index()];
         if let Some(&(_, c)) = s.inp.get(s.pending_reads) {
@@ -424,6 +436,7 @@ impl WordLink {
     }
 
     /// The first cycle at which `end`'s view will show room in its output FIFO, if known.
+    #[inline]
     pub fn output_room_at(&self, end: End) -> Option<Cycle> {
         let s = &self.ends[end.index()];
         if s.out.len() + s.pending_writes < FIFO_WORDS {
@@ -438,6 +451,7 @@ impl WordLink {
     }
 
     /// The cycle of the last word completion processed.
+    #[inline]
     pub fn last_change(&self) -> Option<Cycle> {
         self.last_change
     }
