@@ -483,6 +483,13 @@ fn an_unfinished_file_can_be_read_on_request() {
     r.allow_unfinished(true);
     let ev = r.read_all().unwrap();
     assert_eq!(ev, all_kinds()[..all_kinds().len() - 1]);
+    // It says where the whole records end: before the cut-off record.
+    assert_eq!(r.unfinished_at(), Some((cut - 11) as u64));
+    // A complete file read the same way is not unfinished.
+    let mut whole = TraceReader::from_bytes(&b, "t").unwrap();
+    whole.allow_unfinished(true);
+    assert_eq!(whole.read_all().unwrap(), all_kinds());
+    assert_eq!(whole.unfinished_at(), None);
 }
 
 #[test]

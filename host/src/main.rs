@@ -261,6 +261,10 @@ struct RunArgs {
 struct TraceArgs {
     #[command(subcommand)]
     command: TraceCommand,
+    /// Read a trace that has no end record (a run that was killed, a file that was cut)
+    /// up to its last whole record, with a warning, instead of refusing it.
+    #[arg(long, global = true)]
+    partial: bool,
 }
 
 /// A list such as `0,2-3` (nodes or ports).
@@ -499,8 +503,10 @@ fn output(path: &Option<PathBuf>) -> Result<Box<dyn Write>, String> {
     })
 }
 
-fn trace(cmd: &TraceCommand) -> Result<(), String> {
-    use ppds_host::trace::{list, perfetto, summary, vcd, TraceReader};
+fn trace(cmd: &TraceCommand, partial: bool) -> Result<(), String> {
+    use ppds_host::trace::{
+        list, perfetto, summary, vcd, ExportError, TraceErrorKind, TraceReader,
+    };
     let file = match cmd {
         TraceCommand::Vcd { file, .. }
         | TraceCommand::Perfetto { file, .. }
@@ -508,7 +514,13 @@ fn trace(cmd: &TraceCommand) -> Result<(), String> {
         | TraceCommand::List { file, .. } => file,
     };
     let mut reader = TraceReader::open(file).map_err(|e| e.to_string())?;
-    let err = |e: ppds_host::trace::ExportError| e.to_string();
+    reader.allow_unfinished(partial);
+    let err = |e: ExportError| match &e {
+        ExportError::Trace(t) if matches!(t.kind, TraceErrorKind::Truncated { .. }) => {
+            format!("{e} (`--partial` reads it up to its last whole record)")
+        }
+        _ => e.to_string(),
+    };
     match cmd {
         TraceCommand::Vcd {
             output: o,
@@ -586,11 +598,18 @@ fn trace(cmd: &TraceCommand) -> Result<(), String> {
             out.flush().map_err(|e| e.to_string())?;
         }
     }
+    if let Some(at) = reader.unfinished_at() {
+        eprintln!(
+            "ppds: warning: {}: no end record (the run was stopped before the trace was closed, or the file was cut): read {} events, up to byte {at}",
+            file.display(),
+            reader.events_read()
+        );
+    }
     Ok(())
 }
 
 fn trace_command(a: &TraceArgs) -> ExitCode {
-    match trace(&a.command) {
+    match trace(&a.command, a.partial) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("ppds: error: {e}");
@@ -798,6 +817,7 @@ mod tests {
                         to,
                         ..
                     },
+                ..
             }) => {
                 assert_eq!(file, PathBuf::from("run.trace"));
                 assert_eq!(output, Some(PathBuf::from("x.vcd")));
@@ -812,6 +832,7 @@ mod tests {
         {
             Command::Trace(TraceArgs {
                 command: TraceCommand::List { types, port, .. },
+                partial: false,
             }) => {
                 assert_eq!(types, Some(vec!["pack".to_string(), "IMAGE".to_string()]));
                 assert_eq!(ports(&port), Ok(Some(vec![3])));
@@ -826,6 +847,16 @@ mod tests {
             .to_string();
         assert!(e.contains("unknown unit"), "{e}");
         assert!(parse(&["trace", "summary"]).is_err());
+        // --partial goes before or after the subcommand.
+        for args in [
+            &["trace", "--partial", "summary", "t"][..],
+            &["trace", "summary", "t", "--partial"][..],
+        ] {
+            match parse(args).unwrap().command {
+                Command::Trace(TraceArgs { partial, .. }) => assert!(partial, "{args:?}"),
+                other => panic!("{other:?}"),
+            }
+        }
         assert!(parse(&["trace", "dance", "t"]).is_err());
     }
 }

@@ -968,6 +968,8 @@ pub struct TraceReader<R = BufReader<File>> {
     done: bool,
     failed: bool,
     allow_unfinished: bool,
+    /// The events ended without the end record (only with `allow_unfinished`): where.
+    unfinished_at: Option<u64>,
 }
 
 impl TraceReader<BufReader<File>> {
@@ -1105,6 +1107,7 @@ impl<R: Read + Seek> TraceReader<R> {
             done: false,
             failed: false,
             allow_unfinished: false,
+            unfinished_at: None,
         })
     }
 
@@ -1139,6 +1142,13 @@ impl<R: Read + Seek> TraceReader<R> {
     pub fn allow_unfinished(&mut self, yes: bool) -> &mut Self {
         self.allow_unfinished = yes;
         self
+    }
+
+    /// With [`allow_unfinished`](Self::allow_unfinished), once the events have ended:
+    /// the byte offset of the last whole record's end when the file had no end record
+    /// (`None` for a complete file, or before the end is reached).
+    pub fn unfinished_at(&self) -> Option<u64> {
+        self.unfinished_at
     }
 
     /// Goes back to the first event.
@@ -1181,6 +1191,7 @@ impl<R: Read + Seek> TraceReader<R> {
             .map_err(|e| TraceError::new(&self.name, at, TraceErrorKind::Io(e)))?;
         if n < RECORD_BYTES {
             if self.allow_unfinished {
+                self.unfinished_at = Some(at);
                 return Ok(None);
             }
             let what = if n == 0 {

@@ -22,7 +22,7 @@ pub mod summary;
 mod timeline;
 pub mod vcd;
 
-pub use c40_sim::trace::file::{TraceError, TraceReader};
+pub use c40_sim::trace::file::{TraceError, TraceErrorKind, TraceReader};
 
 use c40_sim::interconnect::Attach;
 use c40_sim::trace::{TraceEvent, TraceHeader};
