@@ -508,13 +508,14 @@ fn partitioned_shortcut_error_thesis_20() {
 /// The run report's ray-tracer counts (`work`: the workers' `note::RAYS`, `SHADOW_RAYS`,
 /// `SLAB_TESTS`, `PRIMITIVE_TESTS` annotations) are the tracer's own: one emulated
 /// worker tracing thesis-20 frame 1 builds the same hierarchy over the same objects as
-/// this harness's single-hierarchy render and counts the same rays and tests.
+/// this harness's single-hierarchy render and counts the same rays and tests — and
+/// charges the same cycles for them.
 #[test]
 fn the_run_reports_the_tracers_counts() {
     let hs = parse("thesis-20.nff");
     let mut l = load::<C40>(&hs, &all_ids(&hs), 0x1_0000, W, H);
     let b = whole(&l);
-    let (_, st, _, _) = render::<C40>(&mut l, PixelFormat::Grey, Search::Nearest, &b);
+    let (_, st, cycles, _) = render::<C40>(&mut l, PixelFormat::Grey, Search::Nearest, &b);
     let opts = ppds_host::run::RunOptions {
         scene: Some(format!("{}/../scenes/thesis-20.nff", env!("CARGO_MANIFEST_DIR")).into()),
         workers: Some(1),
@@ -538,5 +539,15 @@ fn the_run_reports_the_tracers_counts() {
     assert!(
         st.slab_tests > st.rays,
         "a ray meets more than one bounding volume"
+    );
+    // And the worker charges what the tracer's own block loop charges for the same
+    // pixels (`RtPixel` per pixel included: the worker charged only a loop iteration
+    // until 2026-12-15, 4.5 % below this bound), plus loading the scene and building its
+    // hierarchy (0.8 % more, measured).
+    let traced = cycles.arith + cycles.other;
+    let compute = s.report.totals.nodes[1].compute;
+    assert!(
+        compute >= traced && (compute as f64) < 1.03 * traced as f64,
+        "the worker's compute {compute} cycles against {traced} for tracing the block"
     );
 }

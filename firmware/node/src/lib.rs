@@ -480,7 +480,12 @@ fn trace_block<S: Scalar, M: Machine>(
             Err(e) => fail(m, e),
         };
         while next < total {
-            m.charge(Overhead::LoopIteration);
+            // One pixel of `Raytrace()`'s block loop (thesis Appendix B): the arguments
+            // of `Trace_a_ray`, `Write_pixel`, `grey_scale`, the store's address, `i++`,
+            // `x++` and the loop test and branch (`docs/cost-model.md`, `RtPixel`), as
+            // `Tracer::trace_block` charges it. (Until 2026-12-15 the worker charged only
+            // a loop iteration here, 105 cycles a pixel short.)
+            m.charge(Overhead::RtPixel);
             let (x, y) = (x0 + next % width, y0 + next / width);
             let traced = if pages == 0 {
                 match observer.as_deref_mut() {
