@@ -123,6 +123,65 @@ fn an_icrdy_interrupt_is_taken_when_a_word_arrives() {
     assert_eq!(mem.peek(LOCAL_SRAM_BASE + 0x502), Some(128 + service + 1));
 }
 
+fn on_icfull3(m: &mut SimMachine<'_>) {
+    let t = m.now();
+    // Record the time and drain the FIFO, so that the level goes off again.
+    m.write(LOCAL_SRAM_BASE + 0x502, t as u32);
+    for k in 0..8 {
+        let v = m.read(input_fifo(3));
+        m.write(LOCAL_SRAM_BASE + 0x510 + k, v);
+    }
+    m.set_iie(Iie(0));
+}
+
+#[test]
+fn an_idle_node_wakes_when_its_input_fifo_fills() {
+    // ICFULL is a level with no word of its own: the IDLE node must be woken by the
+    // word that fills the FIFO, not only by the deadline it computed when it went idle
+    // (when no word was known yet). Node 0 sends 8 words from cycle 122 on; they complete
+    // 5 cycles apart, the first at 127: the eighth at 162, seen at 163.
+    for cfg in [SimConfig::reference(), SimConfig::default()] {
+        let quantum = cfg.quantum;
+        let mut net = Network::new(cfg);
+        net.add_node_with(core(), |m| {
+            for _ in 0..40 {
+                m.charge(Overhead::Bookkeeping); // 120 cycles
+            }
+            for k in 0..8 {
+                m.write(output_fifo(0), 0xC0 + k);
+            }
+        });
+        net.add_node_with(core(), |m| {
+            m.set_ivtp(LOCAL_SRAM_BASE + 0x200);
+            m.install_handler(Interrupt::IcFull(3).vector(), on_icfull3);
+            m.set_iie(Iie(Interrupt::IcFull(3).iie_mask().unwrap()));
+            m.idle();
+        });
+        net.connect((0, 0), (1, 3), LinkTiming::default()).unwrap();
+        let out = net.run();
+        out.result.as_ref().unwrap();
+        let last = out.links[0]
+            .events
+            .iter()
+            .filter_map(|e| match e {
+                LinkEvent::Word(w) => Some(w.complete),
+                _ => None,
+            })
+            .max()
+            .unwrap();
+        let mem = &out.nodes[1].core.memory;
+        let service = Overhead::InterruptService.cycles();
+        assert_eq!(
+            mem.peek(LOCAL_SRAM_BASE + 0x502),
+            Some((last + 1) as u32 + service + 1),
+            "quantum {quantum}: the handler starts when the eighth word (complete at {last}) is seen"
+        );
+        for k in 0..8 {
+            assert_eq!(mem.peek(LOCAL_SRAM_BASE + 0x510 + k), Some(0xC0 + k));
+        }
+    }
+}
+
 #[test]
 fn cpcr_reads_show_the_token_moving() {
     let mut net = Network::new(SimConfig::default().with_quantum(1000));

@@ -267,6 +267,9 @@ impl WordLink {
                 let value = self.ends[from.index()].out.pop_front().unwrap_or(0);
                 self.ends[from.index()].last_departure = t;
                 self.ends[from.other().index()].inp.push_back((value, t));
+                // Both FIFO levels change here: a node waiting in IDLE for a level that
+                // has no word of its own (ICFULL, OCEMPTY) is woken by it.
+                self.last_change = Some(t);
                 self.events.push(LinkEvent::Word(WordEvent {
                     from,
                     value,

@@ -335,13 +335,19 @@ impl<'y> SimMachine<'y> {
         let mut t = crate::time::NEVER;
         let mut w = self.world.borrow_mut();
         for port in 0..6u8 {
+            // ICRDY and OCRDY turn on when a word is ready or there is room, which the
+            // link can tell in advance. ICFULL and OCEMPTY have no such time: they wake
+            // the node on every word completion (`on_change`). Timing them by ICRDY's
+            // or OCRDY's time, as until 2026-12-15, woke an IDLE node at once, and for
+            // ever, while a word sat in its input FIFO (no firmware of the project
+            // enables them).
             let bits = self.port_irq_bits(port);
-            if bits & 0b0011 != 0 {
+            if bits & 0b0010 != 0 {
                 if let Some(at) = w.port_ready_at(self.id, port, true) {
                     t = t.min(at);
                 }
             }
-            if bits & 0b1100 != 0 {
+            if bits & 0b0100 != 0 {
                 if let Some(at) = w.port_ready_at(self.id, port, false) {
                     t = t.min(at);
                 }
