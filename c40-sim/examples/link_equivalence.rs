@@ -12,7 +12,7 @@ use c40_sim::commport::{LinkEvent, LinkTiming};
 
 fn case(i: u64) -> Traffic {
     let mut r = Rng::new(i);
-    let mut b = |r: &mut Rng| EndBehaviour {
+    let b = |r: &mut Rng| EndBehaviour {
         write: (r.next_u64() % 1000) as u32,
         read: (r.next_u64() % 1000) as u32,
         halt: if r.chance(300) {

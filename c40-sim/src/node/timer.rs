@@ -175,7 +175,7 @@ mod tests {
 
     #[test]
     fn hold_stops_and_period_zero_never_expires() {
-        let mut t = started(0, 0);
+        let t = started(0, 0);
         assert_eq!(t.next_expiry(), NEVER);
         let mut t2 = started(4, 0);
         t2.write(TimerReg::Control, ctrl::CLKSRC, 3); // HLD = 0
