@@ -466,10 +466,18 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                 o,
                 "**Reading.** The emulated runs are full re-renders (the bench's runs use no coherence), while the thesis's \
                  Figure 28 averaged frames 2–10 *with* coherence; so the comparison is of shape, not of height. The emulated \
-                 parallel efficiency on three workers is {}. The printer-port column is the share of each frame the 166 KB/s \
+                 parallel efficiency on three workers is {}{}. The printer-port column is the share of each frame the 166 KB/s \
                  port is busy: a full grey frame is 4 bytes per pixel ({:.2} MB, {:.2} s at 166 KB/s at this size), a floor \
                  that more workers cannot lower.",
                 eff3.map_or("not measured".into(), |e| format!("{e:.0} % (thesis: 92 %)")),
+                if eff3.is_some_and(|e| e > 100.0) {
+                    "; above 100 % because the same pixels cost less compute on several workers: one \
+                     worker's every search pays for its single hierarchy's root composite, which several \
+                     workers' spaces do not have (the hand-written section \"Why more workers need less \
+                     compute\")"
+                } else {
+                    ""
+                },
                 a.workload.width as f64 * a.workload.height as f64 * 4.0 / 1e6,
                 a.workload.width as f64 * a.workload.height as f64 * 4.0 / 166_000.0
             );
