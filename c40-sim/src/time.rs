@@ -31,16 +31,37 @@ pub const NEVER: Cycle = Cycle::MAX;
 
 /// The time of the `n`-th event of a periodic process with a period of `num/den` cycles,
 /// rounded up to a whole cycle: `ceil(n·num/den)`. Computing each event from `n`, not by
-/// adding a rounded period, keeps long runs from drifting.
+/// adding a rounded period, keeps long runs from drifting. In 64 bits while `n·num` fits
+/// (the printer-port card asks for one on every byte), in 128 beyond.
 #[inline]
 pub const fn rational_tick(n: u64, num: u64, den: u64) -> Cycle {
-    let p = n as u128 * num as u128;
-    p.div_ceil(den as u128) as Cycle
+    match n.checked_mul(num) {
+        Some(p) => p.div_ceil(den),
+        None => (n as u128 * num as u128).div_ceil(den as u128) as Cycle,
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_64_bit_path_is_the_128_bit_formula() {
+        // Both sides of the point where n·25e6 stops fitting in 64 bits, and the
+        // ordinary range, at the thesis's printer-port rate and at awkward ones.
+        let wide =
+            |n: u64, num: u64, den: u64| (n as u128 * num as u128).div_ceil(den as u128) as Cycle;
+        let edge = u64::MAX / CYCLES_PER_SECOND;
+        for den in [1, 7, 166_000, 166_667, CYCLES_PER_SECOND] {
+            for n in (0..2_000).chain([edge - 1, edge, edge + 1, u64::MAX / 2, u64::MAX]) {
+                assert_eq!(
+                    rational_tick(n, CYCLES_PER_SECOND, den),
+                    wide(n, CYCLES_PER_SECOND, den),
+                    "rate {den}, byte {n}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn rational_ticks_do_not_drift() {

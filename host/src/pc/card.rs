@@ -171,15 +171,8 @@ impl<P: PcSide> Card<P> {
         self.stats
     }
 
-    /// `⌈k · 25e6 / rate⌉`, as [`rational_tick`] computes it; in 64 bits while the
-    /// product fits (every run shorter than 7·10^11 bytes), which spares the 128-bit
-    /// division on every byte of every word.
-    #[inline]
     fn tick(&self, k: u64) -> Cycle {
-        match k.checked_mul(CYCLES_PER_SECOND) {
-            Some(p) => p.div_ceil(self.rate),
-            None => rational_tick(k, CYCLES_PER_SECOND, self.rate),
-        }
+        rational_tick(k, CYCLES_PER_SECOND, self.rate)
     }
 
     /// Pushes the latched PC word into the output FIFO if there is room.
@@ -296,35 +289,5 @@ impl<P: PcSide> Device for Card<P> {
 
     fn as_any(&mut self) -> &mut dyn std::any::Any {
         self
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    struct Silent;
-    impl PcSide for Silent {
-        fn next_word(&mut self, _: Cycle) -> Option<u32> {
-            None
-        }
-        fn receive(&mut self, _: u32, _: Cycle) {}
-    }
-
-    #[test]
-    fn the_64_bit_tick_is_the_rational_tick() {
-        // Both sides of the point where k · 25e6 stops fitting in 64 bits, and the
-        // ordinary range, at the thesis's rate and at awkward ones.
-        let edge = u64::MAX / CYCLES_PER_SECOND;
-        for rate in [1, 7, 166_000, 166_667, CYCLES_PER_SECOND] {
-            let card = Card::new(Silent, rate).unwrap();
-            for k in (0..2_000).chain([edge - 1, edge, edge + 1, u64::MAX / 2, u64::MAX]) {
-                assert_eq!(
-                    card.tick(k),
-                    rational_tick(k, CYCLES_PER_SECOND, rate),
-                    "rate {rate}, byte {k}"
-                );
-            }
-        }
     }
 }
