@@ -121,7 +121,7 @@ impl DevicePort<'_> {
         }
         let v = link.next_input(end, now);
         link.submit(end, now, Action::Read);
-        world.trace(TraceEvent::LinkAction {
+        world.trace_access(|| TraceEvent::LinkAction {
             link: l,
             end,
             cycle: now,
@@ -142,7 +142,7 @@ impl DevicePort<'_> {
             return false;
         }
         link.submit(end, now, Action::Write(w));
-        world.trace(TraceEvent::LinkAction {
+        world.trace_access(|| TraceEvent::LinkAction {
             link: l,
             end,
             cycle: now,

@@ -366,7 +366,7 @@ impl World {
         }
         let v = link.next_input(end, t);
         link.submit(end, t, crate::commport::Action::Read);
-        self.trace(TraceEvent::LinkAction {
+        self.trace_access(|| TraceEvent::LinkAction {
             link: l,
             end,
             cycle: t,
@@ -385,7 +385,7 @@ impl World {
             return false;
         }
         link.submit(end, t, crate::commport::Action::Write(value));
-        self.trace(TraceEvent::LinkAction {
+        self.trace_access(|| TraceEvent::LinkAction {
             link: l,
             end,
             cycle: t,
@@ -408,7 +408,7 @@ impl World {
         self.settle_link(l, Some((node, t)));
         let action = crate::commport::Action::Halt { input, output };
         self.links[l].link.submit(end, t, action);
-        self.trace(TraceEvent::LinkAction {
+        self.trace_access(|| TraceEvent::LinkAction {
             link: l,
             end,
             cycle: t,

@@ -307,6 +307,7 @@ impl Network {
         header: crate::trace::TraceHeader,
     ) {
         let mut w = self.world.borrow_mut();
+        w.trace_accesses = sink.wants_accesses();
         w.trace = Some(sink);
         w.trace_header = Some(header);
     }

@@ -307,6 +307,8 @@ pub(crate) struct World {
     pub link_timing: crate::commport::LinkTiming,
     /// Where trace events go, if anywhere.
     pub trace: Option<Box<dyn crate::trace::TraceSink>>,
+    /// Whether the trace takes the per-access events (`TraceSink::wants_accesses`).
+    pub trace_accesses: bool,
     /// The trace header, until the run starts.
     pub trace_header: Option<crate::trace::TraceHeader>,
     /// Devices on comm ports.
@@ -329,6 +331,7 @@ impl World {
             ports: Vec::new(),
             link_timing: crate::commport::LinkTiming::default(),
             trace: None,
+            trace_accesses: false,
             trace_header: None,
             devices: Vec::new(),
             running_others: None,
@@ -348,6 +351,17 @@ impl World {
     pub fn trace(&mut self, e: crate::trace::TraceEvent) {
         if let Some(t) = self.trace.as_mut() {
             t.event(&e);
+        }
+    }
+
+    /// Sends a per-access event ([`TraceEvent::LinkAction`](crate::trace::TraceEvent),
+    /// `DmaBusy`) to the trace, if it takes them; `e` is built only then.
+    #[inline]
+    pub fn trace_access(&mut self, e: impl FnOnce() -> crate::trace::TraceEvent) {
+        if self.trace_accesses {
+            if let Some(t) = self.trace.as_mut() {
+                t.event(&e());
+            }
         }
     }
 

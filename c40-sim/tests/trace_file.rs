@@ -313,6 +313,58 @@ fn record_run(n: u32, path: &std::path::Path) -> (MemorySink, file::FileStats) {
     (mem, stats)
 }
 
+/// A memory sink that declines the per-access events.
+struct NoAccesses(MemorySink);
+
+impl TraceSink for NoAccesses {
+    fn begin(&mut self, h: &TraceHeader) {
+        self.0.begin(h);
+    }
+    fn event(&mut self, e: &TraceEvent) {
+        self.0.event(e);
+    }
+    fn wants_accesses(&self) -> bool {
+        false
+    }
+}
+
+#[test]
+fn a_sink_that_declines_accesses_gets_every_other_event_and_the_same_run() {
+    let traced = |declines: bool| {
+        let mut net = echo_net(40);
+        let all = Rc::new(RefCell::new(MemorySink::default()));
+        let some = Rc::new(RefCell::new(NoAccesses(MemorySink::default())));
+        if declines {
+            net.set_trace(Box::new(some.clone()), TraceHeader::default());
+        } else {
+            net.set_trace(Box::new(all.clone()), TraceHeader::default());
+        }
+        let out = net.run();
+        let end = out.end_time();
+        out.result.unwrap();
+        let events = if declines {
+            some.borrow().0.events.clone()
+        } else {
+            all.borrow().events.clone()
+        };
+        (events, end)
+    };
+    let (all, end_all) = traced(false);
+    let (some, end_some) = traced(true);
+    let is_access = |e: &TraceEvent| {
+        matches!(
+            e,
+            TraceEvent::LinkAction { .. } | TraceEvent::DmaBusy { .. }
+        )
+    };
+    // The echo moves 40 words each way: 80 writes and 80 reads at least.
+    assert!(all.iter().filter(|e| is_access(e)).count() >= 160);
+    assert!(!some.iter().any(is_access));
+    let rest: Vec<TraceEvent> = all.into_iter().filter(|e| !is_access(e)).collect();
+    assert_eq!(rest, some, "the other events, in the same order");
+    assert_eq!(end_all, end_some, "declining changes no time");
+}
+
 #[test]
 fn a_recorded_run_reads_back_exactly() {
     // Enough words that events span several batches.

@@ -1179,6 +1179,10 @@ impl TraceSink for Sinks {
             f.borrow_mut().finish();
         }
     }
+    /// The trace file keeps every event; the report alone needs no FIFO accesses.
+    fn wants_accesses(&self) -> bool {
+        self.file.is_some() || self.report.borrow().wants_accesses()
+    }
 }
 
 /// Loads the scene: `(scene, name, warnings)`.

@@ -305,12 +305,14 @@ impl<'y> SimMachine<'y> {
                     end,
                 } => {
                     let node = self.id;
-                    self.world.borrow_mut().trace(TraceEvent::DmaBusy {
-                        node,
-                        channel,
-                        start,
-                        end,
-                    });
+                    self.world
+                        .borrow_mut()
+                        .trace_access(|| TraceEvent::DmaBusy {
+                            node,
+                            channel,
+                            start,
+                            end,
+                        });
                 }
             }
         }

@@ -141,6 +141,13 @@ pub trait TraceSink {
     fn event(&mut self, e: &TraceEvent);
     /// Called when the run ends (also after an error).
     fn finish(&mut self) {}
+    /// Whether the sink wants the per-access events, [`TraceEvent::LinkAction`] and
+    /// [`TraceEvent::DmaBusy`]: one per FIFO access, the most frequent events of a run.
+    /// A sink that only counts words, waits and annotations (the run report) declines
+    /// them, and the emulator then does not build them. Asked once, when the run starts.
+    fn wants_accesses(&self) -> bool {
+        true
+    }
 }
 
 /// A sink that keeps everything in memory (tests, small runs).
@@ -171,5 +178,8 @@ impl<T: TraceSink> TraceSink for std::rc::Rc<std::cell::RefCell<T>> {
     }
     fn finish(&mut self) {
         self.borrow_mut().finish();
+    }
+    fn wants_accesses(&self) -> bool {
+        self.borrow().wants_accesses()
     }
 }

@@ -355,7 +355,8 @@ pub struct HostFigures {
     pub frame_wall_seconds: Vec<f64>,
     /// PNG files written.
     pub frames_written: Vec<String>,
-    /// Trace events the report sink saw.
+    /// Trace events the report sink saw (the per-access events, `LinkAction` and
+    /// `DmaBusy`, only when a trace file takes them: `TraceSink::wants_accesses`).
     pub trace_events: u64,
 }
 

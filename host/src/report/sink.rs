@@ -580,6 +580,11 @@ impl TraceSink for ReportSink {
             TraceEvent::LinkAction { .. } | TraceEvent::DmaBusy { .. } => {}
         }
     }
+
+    /// The report counts words, waits, interrupts and annotations, not FIFO accesses.
+    fn wants_accesses(&self) -> bool {
+        false
+    }
 }
 
 /// A readable name of a link end.
