@@ -325,8 +325,7 @@ impl Network {
             }
         }
         let result = self.run_loop();
-        let out = self.shutdown(result);
-        out
+        self.shutdown(result)
     }
 
     fn run_loop(&mut self) -> Result<(), SimError> {

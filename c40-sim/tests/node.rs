@@ -76,7 +76,7 @@ mod timers {
         assert_eq!(out.nodes[0].stats().interrupts, 50);
         // An IDLE processor takes the interrupt at the expiry itself: the handler's first
         // instruction comes after the service entry (46 cycles) and the vector fetch (1).
-        let service = Overhead::InterruptService.cycles() as u32;
+        let service = Overhead::InterruptService.cycles();
         assert_eq!(mem.peek(STAMP), Some(206 + service + 1));
     }
 
@@ -116,7 +116,7 @@ mod interrupts {
             let mut x = TimedF64::from_f64(1.0);
             let k = TimedF64::from_f64(1.000_001);
             for _ in 0..1000 {
-                x = x * k; // 1000 MPYF between two machine calls
+                x *= k; // 1000 MPYF between two machine calls
             }
             m.write(LOCAL_SRAM_BASE + 0x403, x.to_f64() as u32);
             m.disable_interrupts();

@@ -247,7 +247,7 @@ impl SignalLink {
             }
         }
         // 1. End actions at the first tick of their cycle.
-        if k % TICKS_PER_CYCLE == 0 {
+        if k.is_multiple_of(TICKS_PER_CYCLE) {
             let c = k / TICKS_PER_CYCLE;
             for e in [End::A, End::B] {
                 while let Some(&(at, a)) = self.ends[e.index()].pending.front() {

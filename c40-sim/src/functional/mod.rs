@@ -943,6 +943,9 @@ impl FunctionalNetwork {
             let mut alive = 0;
             let mut progressed = false;
             let moved_before = self.world.borrow().moved;
+            // `id` names a node in three tables (coroutines, the world's call counts,
+            // `blocked`): an index reads better than zipping them.
+            #[allow(clippy::needless_range_loop)]
             for id in 0..n {
                 let Some(co) = self.coroutines[id].as_mut() else {
                     continue;

@@ -503,7 +503,7 @@ impl Dma {
                                 c.regs[DmaReg::Source as usize] =
                                     c.regs[DmaReg::Source as usize].wrapping_add(i);
                             }
-                            if !(split && !aux) {
+                            if !split || aux {
                                 let i = c.regs[DmaReg::DestinationIndex as usize];
                                 c.regs[DmaReg::Destination as usize] =
                                     c.regs[DmaReg::Destination as usize].wrapping_add(i);
@@ -566,10 +566,7 @@ impl Dma {
 
 /// The port a stalled FIFO access waits on.
 fn stall_port(addr: u32, input: bool) -> Option<(bool, u8)> {
-    match commport::decode(addr) {
-        Some((p, _)) => Some((input, p)),
-        None => None,
-    }
+    commport::decode(addr).map(|(p, _)| (input, p))
 }
 
 fn status_of(p: Phase) -> u32 {

@@ -1528,7 +1528,6 @@ fn writer_thread<W: Write>(
         write(&encode_header(&TraceHeader::default()), &mut error);
     }
     write(&Record::end(events).to_bytes(), &mut error);
-    drop(write);
     if error.is_none() {
         if let Err(e) = out.flush() {
             error = Some(e);
