@@ -35,6 +35,11 @@ pub struct SimConfig {
     /// Whether to keep every link's words and handovers in memory for the
     /// [`RunOutcome`](crate::RunOutcome). Long runs turn this off and stream a trace.
     pub keep_link_events: bool,
+    /// Whether to keep each node's firmware annotations in its core
+    /// ([`NodeCore::annotations`](crate::node::NodeCore)) for the outcome. They go to the
+    /// trace either way; a long run that streams its trace turns this off, so that
+    /// nothing it keeps grows with the run (one annotation per block traced, and more).
+    pub keep_annotations: bool,
 }
 
 /// One comm-port word time at the peak rate: 5 H1 cycles (20 MB/s at 25 MHz H1; facts
@@ -49,6 +54,7 @@ impl Default for SimConfig {
             stack_bytes: 1 << 20,
             keep_log: false,
             keep_link_events: true,
+            keep_annotations: true,
         }
     }
 }
@@ -96,6 +102,11 @@ impl SimConfig {
     /// A copy that does not keep link events in memory.
     pub fn without_link_events(mut self) -> SimConfig {
         self.keep_link_events = false;
+        self
+    }
+    /// A copy that does not keep the nodes' annotations in memory.
+    pub fn without_annotations(mut self) -> SimConfig {
+        self.keep_annotations = false;
         self
     }
     /// A copy with another runaway limit.

@@ -729,3 +729,42 @@ proptest! {
         let _ = r.read_all();
     }
 }
+
+#[test]
+fn annotations_go_to_the_trace_whether_or_not_the_cores_keep_them() {
+    let run = |cfg: SimConfig| {
+        let mut net = Network::new(cfg);
+        net.add_node_with(NodeCore::new(MemoryMap::PPDS), |m| {
+            for i in 0..30 {
+                m.write(LOCAL_SRAM_BASE, i);
+                m.annotate(7, i);
+            }
+        });
+        let sink = Rc::new(RefCell::new(MemorySink::default()));
+        net.set_trace(Box::new(sink.clone()), TraceHeader::default());
+        let out = net.run();
+        let kept = out.nodes[0].core.annotations.clone();
+        out.result.unwrap();
+        let traced: Vec<(u64, u32, u32)> = sink
+            .borrow()
+            .events
+            .iter()
+            .filter_map(|e| match *e {
+                TraceEvent::Annotation {
+                    cycle, tag, value, ..
+                } => Some((cycle, tag, value)),
+                _ => None,
+            })
+            .collect();
+        (kept, traced)
+    };
+    let (kept, traced) = run(SimConfig::default());
+    assert_eq!(kept.len(), 30);
+    assert_eq!(kept, traced);
+    let (kept, traced_without) = run(SimConfig::default().without_annotations());
+    assert!(kept.is_empty(), "a streaming run keeps none in memory");
+    assert_eq!(
+        traced_without, traced,
+        "the trace has them all, at the same cycles"
+    );
+}

@@ -1543,7 +1543,8 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     let mut net = Network::new(
         SimConfig::default()
             .with_quantum(quantum)
-            .without_link_events(),
+            .without_link_events()
+            .without_annotations(),
     );
     for cfg in &configs {
         firmware.add_node_vm(&mut net, *cfg, tiles, &vm);

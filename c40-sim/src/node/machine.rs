@@ -1040,9 +1040,12 @@ impl Machine for SimMachine<'_> {
 
     fn annotate(&mut self, tag: u32, value: u32) {
         self.drain();
-        self.core.annotations.push((self.now, tag, value));
         let (node, cycle) = (self.id, self.now);
-        self.world.borrow_mut().trace(TraceEvent::Annotation {
+        let mut w = self.world.borrow_mut();
+        if w.cfg.keep_annotations {
+            self.core.annotations.push((cycle, tag, value));
+        }
+        w.trace(TraceEvent::Annotation {
             node,
             cycle,
             tag,

@@ -65,7 +65,8 @@ pub struct NodeCore {
     pub code_base: Addr,
     /// What the node did with its cycles.
     pub stats: NodeStats,
-    /// Annotations left by the firmware: (time, tag, value).
+    /// Annotations left by the firmware: (time, tag, value); empty when the run's
+    /// `SimConfig::keep_annotations` is off.
     pub annotations: Vec<(Cycle, u32, u32)>,
 }
 
