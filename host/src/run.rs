@@ -672,6 +672,7 @@ impl<T: Scalar> Firmware for Thesis<T> {
     ) -> Result<(), RunError> {
         check_root_limits::<T>(scene)?;
         let tiles = partition::<T>(scene, topology);
+        check_tile_widths(scene, &tiles)?;
         for need in worker_memory_vm::<T>(scene, topology, &tiles, vm.page_words) {
             if !need.fits {
                 return Err(RunError::Memory(need.shortfall()));
@@ -826,6 +827,28 @@ pub fn check_root_limits<W: Scalar>(scene: &Scene) -> Result<(), RunError> {
                     W::NAME
                 )));
             }
+        }
+    }
+    Ok(())
+}
+
+/// The root hands out blocks of whole rows of a tile, at most `ppds_root::MAX_BLOCK`
+/// pixels (a worker's IMAGE buffer, the root's relay buffer): a tile wider than that
+/// cannot be handed out (the root would stop with "an image tile wider than the largest
+/// block").
+///
+/// # Errors
+/// [`RunError::SceneLimit`] naming the image width, the tile's and the limit.
+pub fn check_tile_widths(scene: &Scene, tiles: &Tiles) -> Result<(), RunError> {
+    let (width, height) = scene.camera.resolution;
+    for t in 0..tiles.count() {
+        let (x0, x1, _, _) = tiles.image_rect(t, width, height);
+        if x1 - x0 > ppds_root::MAX_BLOCK {
+            return Err(RunError::SceneLimit(format!(
+                "the image is {width} pixels wide and tile {t} {} pixels: a block is whole rows of a tile, at most {} pixels (ppds_root::MAX_BLOCK); use a narrower image",
+                x1 - x0,
+                ppds_root::MAX_BLOCK
+            )));
         }
     }
     Ok(())

@@ -29,9 +29,10 @@
 //! the root's clean "a message came without a free landing buffer (credit lost)",
 //! `root_rejects_a_burst_of_messages_to_forward_from_the_pc`).
 //!
-//! Malformed input that panics the firmware instead (an unchecked sum of message words
-//! overflows) or that no check catches has its test too, ignored with the reason, in the
-//! section before the last; the checks no message can reach are listed at the end.
+//! Malformed input that once panicked the firmware (an unchecked sum of message words
+//! overflowed) or that no check caught has its tests in the section before the last;
+//! they found the checks the firmware lacked. The checks no message can reach are
+//! listed at the end.
 
 use c40::{Machine, Scalar, F40};
 use c40_sim::device::{Device, DevicePort, Next};
@@ -1080,31 +1081,18 @@ fn worker_rejects_a_page_shorter_than_its_prefix_in_the_link_layer() {
     r.expect_fault(1, "a message's prefix does not fit its length", 4);
 }
 
-// ---- malformed input that panics the firmware instead of a clean fault ---------------
+// ---- malformed input that once panicked the firmware, or passed unchecked -------------
 //
 // The dev profile keeps overflow checks on (`Cargo.toml`: "a wrap that the hardware does
 // must be written as `wrapping_*`"), so an unchecked sum or product of message words is
 // a `SimError::FirmwarePanic`, not the firmware's own fault. (In a release build the
-// same sums wrap silently.) Each test asserts the clean fault the check next to the
-// overflow is there to give; they are ignored until the firmware is fixed.
+// same sums wrap silently.) Each test asserts the clean fault the check is there to
+// give.
 
-/// Asserts the run stopped on a firmware check of `node` (any reason), not a panic.
-fn expect_some_fault(r: &Run, node: usize) {
-    match &r.out.result {
-        Err(SimError::Fault {
-            node: n,
-            fault: Fault::Firmware { .. },
-            ..
-        }) if *n == node => {}
-        Err(e) => panic!("expected a firmware check on node {node}, got {e}"),
-        Ok(()) => panic!("expected a firmware check on node {node}, got a clean run"),
-    }
-}
-
-/// `root_message`, MOTION: `2 + n * (1 + 3 * w)` with the count word n = 2^30 overflows
-/// (firmware/root/src/lib.rs, the MOTION arm) before the length comparison it feeds.
+/// `root_message`, MOTION: `2 + n * (1 + 3 * w)` with the count word n = 2^30 overflowed
+/// (firmware/root/src/lib.rs, the MOTION arm) before the length comparison it feeds, a
+/// panic until the check was made with checked arithmetic.
 #[test]
-#[ignore = "firmware bug: root panics (multiply overflow in root_message's MOTION length check) on a MOTION whose count word is 2^30"]
 fn root_rejects_a_motion_with_a_huge_count() {
     let r = run(vec![
         now(scene(2)),
@@ -1117,11 +1105,11 @@ fn root_rejects_a_motion_with_a_huge_count() {
     );
 }
 
-/// `receive_object`, POLY: `4 + n * 3 * w` with n = 0x5555_5556 overflows (firmware/
-/// node/src/lib.rs, `receive_object`) before the length comparison. The root forwards
-/// such a POLY from the PC unchanged (its own box clamps the count).
+/// `receive_object`, POLY: `4 + n * 3 * w` with n = 0x5555_5556 overflowed (firmware/
+/// node/src/lib.rs, `receive_object`) before the length comparison, a panic until the
+/// check was made with checked arithmetic. The root forwards such a POLY from the PC
+/// unchanged (its own box clamps the count).
 #[test]
-#[ignore = "firmware bug: worker panics (multiply overflow in receive_object's polygon length check) on a POLY from the PC with a vertex count of 0x55555556"]
 fn worker_rejects_a_polygon_with_a_huge_vertex_count() {
     let mut p = vec![4, 1, 0x5555_5556];
     for v in [[2.0, 2.0, 0.0], [2.8, 2.0, 0.0], [2.4, 2.8, 0.0]] {
@@ -1138,11 +1126,11 @@ fn worker_rejects_a_polygon_with_a_huge_vertex_count() {
     );
 }
 
-/// `place_memory`: `top + n > end` with an OBJR's n = 0xFFFF_FF00 overflows (firmware/
-/// node/src/lib.rs, `place_memory`) where it should find the memory larger than the
-/// cache (`worker_rejects_a_remote_memory_larger_than_its_cache` is the same with 2^20).
+/// `place_memory`: `top + n > end` with an OBJR's n = 0xFFFF_FF00 overflowed (firmware/
+/// node/src/lib.rs, `place_memory`, a panic) where it should find the memory larger than
+/// the cache (`worker_rejects_a_remote_memory_larger_than_its_cache` is the same with
+/// 2^20); the check is now `n > end − top`.
 #[test]
-#[ignore = "firmware bug: worker panics (add overflow in place_memory's cache-room check) on an OBJR announcing 0xFFFFFF00 words"]
 fn worker_rejects_a_remote_memory_of_a_huge_size() {
     let n = 0xFFFF_FF00;
     let r = run(after_first_frame(
@@ -1152,49 +1140,52 @@ fn worker_rejects_a_remote_memory_of_a_huge_size() {
     r.expect_fault(3, "a remote memory is larger than the cache", n);
 }
 
-/// The worker's main loop and `trace_block`: `x1 - x0 + 1` and `y1 - y0 + 1` of a PACK
-/// whose corners are the wrong way round underflow (firmware/node/src/lib.rs,
-/// `trace_block`'s first lines). Nothing checks a PACK's block (the tracer's own
-/// `Tracer::trace_block` has the check, "pixel block outside the image", but the worker
-/// traces pixel by pixel), so the reason is left open.
+/// The worker's `trace_block`: `x1 - x0 + 1` and `y1 - y0 + 1` of a PACK whose corners
+/// are the wrong way round underflowed (firmware/node/src/lib.rs, a panic) until the
+/// worker checked a PACK's block before using it.
 #[test]
-#[ignore = "firmware bug: worker panics (subtract overflow in trace_block) on a PACK with x0 > x1 or y0 > y1"]
 fn worker_rejects_a_pack_with_its_corners_reversed() {
     for block in [[5, 0, 2, 0, 0], [0, 5, 3, 2, 0]] {
         let r = run(after_first_frame(
             1,
             vec![after(1, msg(1, MsgType::Pack, &block))],
         ));
-        expect_some_fault(&r, 1);
+        r.expect_fault(1, "a PACK block with its corners the wrong way round", 5);
     }
 }
 
-/// Not a panic but no check either: a PACK outside the 16 × 12 image is traced and its
-/// 1,079 out-of-image pixels go to the PC, and one of more than `MAX_BLOCK` pixels is
-/// written past the worker's IMAGE buffer (into the second buffer and the scene) before
-/// the root refuses the IMAGE ("IMAGE block larger than the root's relay buffer", on
-/// node 0). The worker should refuse both blocks.
+/// Until the worker checked a PACK's block, one outside the 16 × 12 image was traced and
+/// its 1,079 out-of-image pixels went to the PC, and one of more than `MAX_BLOCK` pixels
+/// was written past the worker's IMAGE buffer (into the second buffer and the scene)
+/// before the root refused the IMAGE. The worker refuses both now, before tracing.
 #[test]
-#[ignore = "missing check: a worker traces a PACK outside the image, or larger than its IMAGE buffer, without a fault of its own"]
 fn worker_rejects_a_pack_outside_the_image_or_larger_than_a_block() {
-    for block in [[0, 0, 40, 30, 0], [0, 0, 99, 99, 0]] {
+    for (block, reason, value) in [
+        // 41 × 31 pixels fit a block but reach past the 16 × 12 image.
+        ([0, 0, 40, 30, 0], "a PACK block outside the image", 40),
+        // 100 × 100 pixels do not fit the IMAGE buffer (MAX_BLOCK, 2048).
+        (
+            [0, 0, 99, 99, 0],
+            "a PACK block larger than the IMAGE buffer",
+            100,
+        ),
+    ] {
         let r = run(after_first_frame(
             1,
             vec![after(1, msg(1, MsgType::Pack, &block)), after(1, stop())],
         ));
-        expect_some_fault(&r, 1);
+        r.expect_fault(1, reason, value);
         assert_eq!(r.pc.outside, 0, "no pixel outside the image reached the PC");
     }
 }
 
-/// Not a panic, but the wrong node and reason: with RES 5000 × 1 a worker's image tile
-/// is 2,500 pixels wide, and the root's `hand_out` gives it a one-row block of all 2,500
-/// (`block_rows.min(MAX_BLOCK / width).max(1)` rows), more than the worker's IMAGE
-/// buffer and the root's own relay buffer hold. The worker traces it past its buffer's
-/// end and the root then refuses its own block ("IMAGE block larger than the root's
-/// relay buffer", value 2504). The root should refuse the resolution (or cut the row).
+/// With RES 5000 × 1 a worker's image tile is 2,500 pixels wide, and the root's
+/// `hand_out` gave it a one-row block of all 2,500 (`block_rows.min(MAX_BLOCK /
+/// width).max(1)` rows), more than the worker's IMAGE buffer and the root's own relay
+/// buffer hold: the worker traced it past its buffer's end before the root refused the
+/// IMAGE. `hand_out` now refuses a tile wider than a block (and `ppds run` refuses such
+/// an image before it starts: `run::check_tile_widths`).
 #[test]
-#[ignore = "missing check: the root hands out a block wider than MAX_BLOCK when an image tile is wider than 2048 pixels"]
 fn root_rejects_a_resolution_whose_rows_exceed_a_block() {
     let mut v = view();
     let res = v
@@ -1206,7 +1197,8 @@ fn root_rejects_a_resolution_whose_rows_exceed_a_block() {
     v.extend(spheres());
     v.extend(start(1));
     let r = run(vec![now(v), after(1, stop())]);
-    expect_some_fault(&r, 0);
+    // Two workers' tiles of 2 500 columns each.
+    r.expect_fault(0, "an image tile wider than the largest block", 2500);
     assert!(
         !matches!(
             &r.out.result,

@@ -456,8 +456,20 @@ fn trace_block<S: Scalar, M: Machine>(
     mut observer: Option<&mut anim::NetObserver<S>>,
 ) {
     let mut list = [Hierarchy { base: 0, root: 0 }; MAX_NODES];
+    // The block comes from a PACK: check it before any arithmetic on it (no C40 work:
+    // the corners are already in registers). The image's bounds are checked below,
+    // once the tracer has read the view.
+    if x0 > x1 || y0 > y1 {
+        m.fault(
+            "a PACK block with its corners the wrong way round",
+            x0.max(y0),
+        );
+    }
     let width = x1 - x0 + 1;
-    let total = width * (y1 - y0 + 1);
+    let total = match width.checked_mul(y1 - y0 + 1) {
+        Some(t) if t <= MAX_BLOCK => t,
+        _ => m.fault("a PACK block larger than the IMAGE buffer", width),
+    };
     // Pixels before `next` are done: a pixel's value depends on the scene only, not on
     // which memories happen to be cached, so a restart resumes where it stopped.
     let mut next = 0u32;
@@ -479,6 +491,10 @@ fn trace_block<S: Scalar, M: Machine>(
             Ok(t) => t,
             Err(e) => fail(m, e),
         };
+        let (image_w, image_h) = tracer.image_size();
+        if x1 >= image_w || y1 >= image_h {
+            m.fault("a PACK block outside the image", x1.max(y1));
+        }
         while next < total {
             // One pixel of `Raytrace()`'s block loop (thesis Appendix B): the arguments
             // of `Trace_a_ray`, `Write_pixel`, `grey_scale`, the store's address, `i++`,
@@ -1332,7 +1348,8 @@ fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32)
         Some(MsgType::Polygon) => {
             let n = port.word(m);
             let w = S::WORDS as u32;
-            if 4 + n * 3 * w != len {
+            // Checked: a corrupt count must not overflow the check meant to catch it.
+            if n.checked_mul(3 * w).and_then(|x| x.checked_add(4)) != Some(len) {
                 m.fault("polygon message length does not match its vertex count", n);
             }
             store_polygon(m, &mut perm, id, surface, n, |m, _| {
@@ -1381,7 +1398,8 @@ fn place_memory<M: Machine>(m: &mut M, h: &Header, prefix: &[u32]) -> Place {
         let base = m.read(G_CACHE_BASE);
         let mut top = m.read(G_CACHE_TOP);
         let end = m.read(G_CACHE_END);
-        if top + n > end {
+        // `n > end - top` rather than `top + n > end`: a corrupt size must not overflow.
+        if n > end.saturating_sub(top) {
             // Evict everything.
             for node in 0..MAX_NODES as u32 {
                 let e = CACHE_TABLE + node * CACHE_ENTRY;
@@ -1392,7 +1410,7 @@ fn place_memory<M: Machine>(m: &mut M, h: &Header, prefix: &[u32]) -> Place {
             let ev = m.read(G_EVICTIONS);
             m.write(G_EVICTIONS, ev + 1);
             top = base;
-            if top + n > end {
+            if n > end.saturating_sub(top) {
                 m.fault("a remote memory is larger than the cache", n);
             }
         }

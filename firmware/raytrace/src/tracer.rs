@@ -705,6 +705,11 @@ impl<'h, S: Scalar> Tracer<'h, S> {
         Ok(self.trace_hit(m, obs, pager, &ray, 0, S::one())?.0)
     }
 
+    /// The image's width and height in pixels, as the view record gives them.
+    pub fn image_size(&self) -> (u32, u32) {
+        (self.view.width, self.view.height)
+    }
+
     /// Traces the pixels of `block`, row by row, and writes one word per pixel from
     /// `out` on (`block.pixels()` words, rows of `x1 − x0` words), in the format of the
     /// options. The shadow cache is cleared first, so that it only ever holds objects

@@ -621,6 +621,12 @@ fn hand_out<M: Machine>(
             let (x0, x1, _, y1) = tiles.image_rect(t, width, height);
             let next = m.read(TILE_NEXT + t);
             if next < y1 && x1 > x0 {
+                // A block is whole rows of a tile: a row wider than MAX_BLOCK would not
+                // fit a worker's IMAGE buffer nor the root's relay buffer (the host
+                // refuses such images first: `check_root_limits`).
+                if x1 - x0 > MAX_BLOCK {
+                    m.fault("an image tile wider than the largest block", x1 - x0);
+                }
                 let rows = block_rows.min(MAX_BLOCK / (x1 - x0)).max(1).min(y1 - next);
                 m.write(TILE_NEXT + t, next + rows);
                 chosen = Some((x0, next, x1 - 1, next + rows - 1, t));
@@ -1080,7 +1086,9 @@ fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
             m.write(slot, h.length);
             let n = m.read(slot + 2);
             let w = m.read(G_SCALAR_WORDS);
-            if 2 + n * (1 + 3 * w) != h.length {
+            // Checked: a corrupt count must not overflow the check meant to catch it.
+            let expected = n.checked_mul(1 + 3 * w).and_then(|x| x.checked_add(2));
+            if expected != Some(h.length) {
                 m.fault("MOTION length does not match its object count", n);
             }
             let t = m.read(G_MOTION_TAIL);
