@@ -59,14 +59,17 @@ impl Default for SimConfig {
     }
 }
 
-/// The default quantum: 100 000 H1 cycles (4 ms), the largest quantum whose per-frame
-/// time stays within 1 % of the reference (architecture brief §2.3) on the workloads of a
-/// fully connected network with whole-memory virtual memory: thesis-20 full frames
-/// (0.093 %), its coherence frames at speed 1 and 5 (0.45 %), 160 moving spheres with
-/// coherence (0.37 %), balls-3 (0.004 %); 300 000 gives 1.49 % on thesis-20's coherence
-/// frames. Firmware that waits on round trips through busy nodes' interrupt routines
-/// (page requests, messages forwarded by intermediate nodes) needs
-/// [`EXCHANGE_QUANTUM`]; `ppds run` chooses between the two per run. The measurements are
+/// The default quantum, and the largest `ppds run` chooses: 100 000 H1 cycles (4 ms).
+/// At 640×480 it keeps the per-frame time within 1 % of the reference (architecture
+/// brief §2.3) on a fully connected network with whole-memory virtual memory: thesis-20
+/// full frames (0.121 %), its coherence frames at speed 1 and 5 (0.54 %, 0.72 %), 160
+/// moving spheres with coherence at 160×120 (0.34 %), balls-3 (0.004 %); 300 000 gives
+/// 1.35 % on thesis-20's coherence frames. Smaller images need a smaller quantum (a frame's
+/// few interrupt-driven exchanges each come up to a quantum late, whatever its size), so
+/// `ppds run` takes a cycle per 8 pixels within [`EXCHANGE_QUANTUM`] … this
+/// (`ppds_host::run::plan_quantum`). Firmware that waits on round trips through busy
+/// nodes' interrupt routines (page requests, messages forwarded by intermediate nodes)
+/// needs [`EXCHANGE_QUANTUM`]. The measurements are
 /// in `docs/execution-model.md` ("The default quantum"); the fidelity chart (`ppds
 /// bench`, `docs/results.md`) re-measures thesis-20's; the reference is [`WORD_TIME`]
 /// ([`SimConfig::reference`]).
@@ -76,9 +79,11 @@ pub const DEFAULT_QUANTUM: Cycle = 100_000;
 /// that are computing: 500 H1 cycles (20 µs). A node that runs ahead takes an interrupt
 /// up to a quantum late (`docs/execution-model.md`), and a worker that waits for a page,
 /// or a message forwarded hop by hop, waits that long at every exchange. Measured
-/// against the reference: balls-4 with pages at 64×48 is 0.38 % longer at 500, 1.29 %
-/// at 2 000, 39 % at 100 000; thesis-20 on a 3×3 grid (root and 8 workers) at 160×120 is within
-/// 0.48 % (full) and 0.70 % (coherence) at 500, 2.04 % and 0.80 % at 2 000.
+/// against the reference: balls-4 with pages at 64×48 is 0.37 % longer at 500, 1.27 %
+/// at 2 000, 41.5 % at 100 000. On a 3×3 grid (root and 8 workers) at 160×120 no
+/// quantum above 10 stays within 1 % (thesis-20 at 500: 1.24 % full, 4.99 % coherence;
+/// 2 000: 1.66 %, 1.85 %): which worker gets which block moves with the quantum, and the
+/// grid's short frames feel one block more or less.
 pub const EXCHANGE_QUANTUM: Cycle = 500;
 
 impl SimConfig {

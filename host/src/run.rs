@@ -511,14 +511,32 @@ pub trait Firmware {
     }
 }
 
+/// Image pixels per cycle of quantum on a fully connected network with whole memories:
+/// the quantum is an eighth of a cycle per pixel, between [`c40_sim::EXCHANGE_QUANTUM`]
+/// and [`c40_sim::DEFAULT_QUANTUM`].
+///
+/// Why it scales with the image: a node that runs ahead takes an interrupt up to a
+/// quantum late, and each frame has a handful of interrupt-driven exchanges on its
+/// critical path (MOVEDATA, PIXLIST, the last job requests), whatever its size; a
+/// coherent frame lasts about 150 cycles per image pixel on three workers. So a fixed
+/// quantum costs a small image's frames proportionally more: 100 000 cycles keeps
+/// thesis-20's coherent frames within 0.72 % at 640×480 but lengthens them by up to
+/// 5.7 % at 160×120, and 2 000 by up to 1.4 % at 64×48 (measured against quantum 5,
+/// 2026-12-15, `docs/execution-model.md`, "The default quantum"). At one cycle per 8
+/// pixels the worst measured coherent frame is 0.42 % off (64×48 at 500; 160×120 at
+/// 2 400 with 1–3 workers 0.19 %, 320×240 at 9 600 0.17 %, 640×480 at 38 400 0.22 %),
+/// and a full 640×480 frame costs 0.13 % more host instructions at 38 400 than at
+/// 100 000.
+pub const QUANTUM_PIXELS_PER_CYCLE: u64 = 8;
+
 /// The scheduler's quantum of a run given no `--quantum`, and why (one line for the
-/// user): [`c40_sim::DEFAULT_QUANTUM`] when every node is linked to every other and the
-/// virtual memory moves whole memories, [`c40_sim::EXCHANGE_QUANTUM`] when workers wait
-/// on round trips through busy nodes — page requests, or messages forwarded hop by hop
-/// on a network that is not fully connected. Each is the largest quantum measured within
-/// 1 % of the reference on its kind of run (`docs/execution-model.md`, "The default
-/// quantum").
-pub fn plan_quantum(topology: &Topology, vm: &VmPlan) -> (Cycle, &'static str) {
+/// user), for an image of `pixels` pixels: on a fully connected network with whole
+/// memories, [`QUANTUM_PIXELS_PER_CYCLE`]'s share of the image within
+/// [`c40_sim::EXCHANGE_QUANTUM`] … [`c40_sim::DEFAULT_QUANTUM`];
+/// [`c40_sim::EXCHANGE_QUANTUM`] when workers wait on round trips through busy nodes —
+/// page requests, or messages forwarded hop by hop on a network that is not fully
+/// connected (`docs/execution-model.md`, "The default quantum", has the measurements).
+pub fn plan_quantum(topology: &Topology, vm: &VmPlan, pixels: u64) -> (Cycle, &'static str) {
     if vm.vm == Vm::Pages {
         return (
             c40_sim::EXCHANGE_QUANTUM,
@@ -531,9 +549,12 @@ pub fn plan_quantum(topology: &Topology, vm: &VmPlan) -> (Cycle, &'static str) {
             "messages are forwarded by the interrupt routines of intermediate nodes",
         );
     }
+    let q = (pixels / QUANTUM_PIXELS_PER_CYCLE)
+        .clamp(c40_sim::EXCHANGE_QUANTUM, c40_sim::DEFAULT_QUANTUM);
     (
-        c40_sim::DEFAULT_QUANTUM,
-        "whole memories on a fully connected network",
+        q,
+        "whole memories on a fully connected network: a cycle per 8 image pixels, \
+         500 to 100 000",
     )
 }
 
@@ -1558,7 +1579,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     // The network.
     let (quantum, quantum_reason) = match opts.quantum {
         Some(q) => (q, "--quantum"),
-        None => plan_quantum(&topology, &vm),
+        None => plan_quantum(&topology, &vm, u64::from(width) * u64::from(height)),
     };
     if opts.progress {
         eprintln!("ppds: quantum: {quantum} cycles ({quantum_reason})");
@@ -1862,7 +1883,7 @@ mod quantum_plan_tests {
     }
 
     #[test]
-    fn the_quantum_is_the_large_one_only_without_pages_or_forwarding() {
+    fn the_quantum_scales_with_the_image_only_without_pages_or_forwarding() {
         let whole = VmPlan::whole("test");
         let pages = VmPlan {
             vm: Vm::Pages,
@@ -1872,16 +1893,26 @@ mod quantum_plan_tests {
         // The PPDS with 1, 2 and 3 workers: every node linked to every other.
         for workers in 1..=3 {
             let t = topology_for_workers(workers).unwrap();
+            // A cycle per 8 pixels: 640x480 → 38 400, 160x120 → 2 400.
+            assert_eq!(plan_quantum(&t, &whole, 640 * 480).0, 38_400, "{workers}");
+            assert_eq!(plan_quantum(&t, &whole, 160 * 120).0, 2_400, "{workers}");
+            // Tiny images get the exchange quantum, huge ones the cap.
             assert_eq!(
-                plan_quantum(&t, &whole).0,
-                c40_sim::DEFAULT_QUANTUM,
-                "{workers}"
+                plan_quantum(&t, &whole, 64 * 48).0,
+                c40_sim::EXCHANGE_QUANTUM
             );
-            assert_eq!(plan_quantum(&t, &pages).0, c40_sim::EXCHANGE_QUANTUM);
+            assert_eq!(
+                plan_quantum(&t, &whole, 4096 * 4096).0,
+                c40_sim::DEFAULT_QUANTUM
+            );
+            assert_eq!(
+                plan_quantum(&t, &pages, 640 * 480).0,
+                c40_sim::EXCHANGE_QUANTUM
+            );
         }
         // A grid forwards the root's messages through its nodes.
         let grid = topology_for_workers(8).unwrap();
-        let (q, why) = plan_quantum(&grid, &whole);
+        let (q, why) = plan_quantum(&grid, &whole, 640 * 480);
         assert_eq!(q, c40_sim::EXCHANGE_QUANTUM);
         assert!(why.contains("forwarded"), "{why}");
         const { assert!(c40_sim::EXCHANGE_QUANTUM < c40_sim::DEFAULT_QUANTUM) };

@@ -26,7 +26,14 @@ fn the_speed_section_measures_every_quantum_against_the_reference() {
     assert!(s.errors.is_empty(), "{:?}", s.errors);
     let quanta: Vec<u64> = s.quanta.iter().map(|p| p.quantum).collect();
     assert!(quanta.contains(&c40_sim::WORD_TIME) && quanta.contains(&100));
-    assert!(quanta.contains(&c40_sim::SimConfig::default().quantum));
+    // The quantum `ppds run` chooses for the workload at this size is always measured.
+    let planned = ppds_host::run::plan_quantum(
+        &ppds_host::run::topology_for_workers(3).unwrap(),
+        &ppds_host::run::VmPlan::whole("test"),
+        64 * 48,
+    )
+    .0;
+    assert!(quanta.contains(&planned), "{planned} in {quanta:?}");
     let r = targets::point(&s, s.reference_quantum).unwrap();
     assert_eq!(r.max_frame_error_pct, 0.0);
     assert!(!r.frame_cycles.is_empty());

@@ -444,3 +444,29 @@ fn balls_4_fails_before_rendering_on_one_worker() {
     assert!(!out.exists(), "no output before the check");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_image_whose_tiles_are_wider_than_a_block_is_refused_before_the_run() {
+    // Three workers' tiles of 5000 / 2 columns (the PPDS tiling: `Tiles::for_network`):
+    // a block is whole rows of a tile, at most ppds_root::MAX_BLOCK = 2048 pixels.
+    let out = tmp("wide");
+    let o = RunOptions {
+        size: Some((5000, 2)),
+        frames: Some(1),
+        out: Some(out.clone()),
+        ..RunOptions::default()
+    };
+    let e = run::run(&o).unwrap_err();
+    let RunError::SceneLimit(msg) = &e else {
+        panic!("{e}")
+    };
+    assert!(msg.contains("5000 pixels wide"), "{msg}");
+    assert!(msg.contains("at most 2048 pixels"), "{msg}");
+    assert!(!out.exists(), "no output before the check");
+    // 2048 columns a tile is the most a block takes: 4096 wide passes on the PPDS.
+    let mut scene = run::load_scene(None).unwrap().0;
+    scene.camera.resolution = (4096, 1);
+    let topology = run::topology_for_workers(3).unwrap();
+    let tiles = run::partition::<c40::F40>(&scene, &topology);
+    run::check_tile_widths(&scene, &tiles).unwrap();
+}

@@ -140,9 +140,11 @@ fn functional_round(
 /// functional run), so that no quantum always comes first or last after a build or a
 /// cold cache; the default and the functional run stay neighbours, the overhead pair.
 pub fn speed(cfg: &Config) -> SpeedSection {
-    // The quantum `ppds run` gives this workload (thesis-20 on the PPDS, whole memories).
+    // The quantum `ppds run` gives this workload (thesis-20 on the PPDS, whole memories,
+    // at the bench's image size).
+    let pixels = u64::from(cfg.width) * u64::from(cfg.height);
     let default = crate::run::topology_for_workers(3).map_or(c40_sim::DEFAULT_QUANTUM, |t| {
-        crate::run::plan_quantum(&t, &crate::run::VmPlan::whole("thesis-20")).0
+        crate::run::plan_quantum(&t, &crate::run::VmPlan::whole("thesis-20"), pixels).0
     });
     let mut quanta = cfg.quanta.clone();
     quanta.push(c40_sim::WORD_TIME);
