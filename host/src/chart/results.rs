@@ -265,6 +265,17 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
                         );
                         if d.quantum == w.quantum {
                             let _ = write!(reading, "the default is that quantum. ");
+                        } else if d.max_frame_error_pct <= 1.0 && d.quantum < w.quantum {
+                            // `ppds run` scales the PPDS quantum with the image
+                            // (`run::plan_quantum`): smaller than this chart alone asks for.
+                            let _ = write!(
+                                reading,
+                                "the default ({}, {:.4} %) is smaller: `ppds run` takes a cycle per {} image pixels (`run::plan_quantum`), so that smaller images' coherent frames, whose few interrupt-driven exchanges weigh more, stay within 1 % as well (`docs/execution-model.md`, \"The default quantum\"); at this size {} would do. ",
+                                d.quantum,
+                                d.max_frame_error_pct,
+                                crate::run::QUANTUM_PIXELS_PER_CYCLE,
+                                w.quantum
+                            );
                         } else {
                             let _ = write!(
                                 reading,
