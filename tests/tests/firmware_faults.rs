@@ -19,9 +19,10 @@
 //!   any message a worker can receive, its source word as the PC wrote it. That is the
 //!   simplest honest route: the worker sees exactly what a faulty or hostile neighbour
 //!   would send, through the real link protocol, with no test code on a comm port but
-//!   the PC. The object checks the root's own relaying reaches (a polygon whose vertex
-//!   count does not match its length, a sphere of radius 0) go the normal way, as
-//!   `POLY` or `SPHRE` to the root, which forwards them as `OBJ`.
+//!   the PC. The object checks the root's own relaying reaches (a sphere of radius 0)
+//!   go the normal way, as `SPHRE` to the root, which forwards it as `OBJ`; a malformed
+//!   object the root itself refuses first (a POLY whose vertex count does not match its
+//!   length) is sent to the worker as `OBJ`.
 //!
 //! The PC's printer port gives no credits (`Mailbox::credited`): a message the root
 //! forwards holds one of that port's two landing buffers until it has gone on, so the
@@ -29,10 +30,11 @@
 //! the root's clean "a message came without a free landing buffer (credit lost)",
 //! `root_rejects_a_burst_of_messages_to_forward_from_the_pc`).
 //!
-//! Malformed input that once panicked the firmware (an unchecked sum of message words
-//! overflowed) or that no check caught has its tests in the section before the last;
-//! they found the checks the firmware lacked. The checks no message can reach are
-//! listed at the end.
+//! Every message of a fixed or computable length is checked against it before its
+//! payload is read (section "message lengths": each type, short or long). Malformed
+//! input that once panicked the firmware (an unchecked sum of message words overflowed)
+//! or that no check caught has its tests in the section before the last; they found the
+//! checks the firmware lacked. The checks no message can reach are listed at the end.
 
 use c40::{Machine, Scalar, F40};
 use c40_sim::device::{Device, DevicePort, Next};
@@ -576,17 +578,19 @@ fn root_rejects_an_image_larger_than_its_relay_buffer() {
     r.expect_frame_complete();
 }
 
-/// `RootRx::place`: MOTION is `frame, n, n × (id, centre)`, so fewer than 2 words is as
-/// malformed as more than a ring slot holds; both get the same check (whose reason says
-/// "longer" for the short one too: the value, the length word, tells them apart).
+/// `RootRx::place`: MOTION is `frame, n, n × (id, centre)`, so fewer than 2 words cannot
+/// hold its count, and more than a ring slot holds cannot be placed; both are refused at
+/// the header, each with its own reason (value: the length word).
 #[test]
 fn root_rejects_a_motion_too_short_or_too_long() {
-    let r = run(vec![
-        now(scene(2)),
-        after(1, raw(0, MsgType::Motion as u32, 1, &[1])),
-    ]);
-    r.expect_fault(0, "MOTION message longer than the root's buffer", 1);
-    r.expect_frame_complete();
+    for len in [0, 1] {
+        let r = run(vec![
+            now(scene(2)),
+            after(1, raw(0, MsgType::Motion as u32, len, &[1][..len as usize])),
+        ]);
+        r.expect_fault(0, "MOTION too short to hold its frame and count", len);
+        r.expect_frame_complete();
+    }
     let long = 2 + ppds_root::MAX_MOTION * 7 + 1;
     let r = run(vec![
         now(view()),
@@ -768,29 +772,26 @@ fn worker_rejects_an_object_of_an_unknown_kind() {
     r.expect_fault(2, "object of an unknown kind", 0x55);
 }
 
-/// The one worker check the root's own relaying reaches: a POLY from the PC whose
-/// vertex count (2) does not match the vertices it carries (3). The root checks only
-/// that it fits its buffer and forwards it as OBJ to the workers whose tile its box
-/// (of the 2 vertices it counts) overlaps (`forward_object`, `ppds_root::assign`): one
-/// worker here, which refuses it (`receive_object`). The same POLY with the right count
-/// renders cleanly.
-#[test]
-fn worker_rejects_a_polygon_whose_length_does_not_match_its_vertex_count() {
-    let verts = [[2.0, 2.0, 0.0], [2.8, 2.0, 0.0], [2.4, 2.8, 0.0]];
-    let poly = |n: u32| {
-        let mut p = vec![4, 1, n];
-        for v in verts {
-            p.extend(v.map(s));
-        }
-        msg(0, MsgType::Polygon, &p)
-    };
-    // The worker the root sends it to: its tile holds all three vertices.
-    let owner = owner_of([2.0, 2.0, 0.0], [2.8, 2.8, 0.0]);
+/// The polygon of the next tests: id 4, surface 1, `n` as its count, three vertices.
+fn polygon(n: u32) -> Vec<u32> {
+    let mut p = vec![4, 1, n];
+    for v in [[2.0, 2.0, 0.0], [2.8, 2.0, 0.0], [2.4, 2.8, 0.0]] {
+        p.extend(v.map(s));
+    }
+    p
+}
 
+/// `object_box`: a POLY from the PC whose vertex count (2) does not match the vertices
+/// it carries (3) is refused by the root, which reads the count for the polygon's box
+/// (the box of 2 of its vertices, or of stale ring words for a count too large, would
+/// send it to the wrong workers, or to none). The same POLY with the right count renders
+/// cleanly.
+#[test]
+fn root_rejects_a_polygon_whose_length_does_not_match_its_vertex_count() {
     let stream = |n: u32| {
         let mut v = view();
         v.extend(spheres());
-        v.extend(poly(n));
+        v.extend(msg(0, MsgType::Polygon, &polygon(n)));
         v.extend(start(1));
         v
     };
@@ -798,8 +799,18 @@ fn worker_rejects_a_polygon_whose_length_does_not_match_its_vertex_count() {
     good.expect_clean(1);
 
     let r = run(vec![now(stream(2))]);
+    r.expect_fault(0, "POLY length does not match its vertex count", 2);
+}
+
+/// `receive_object`: the same polygon as an OBJ to a worker (kind word first, as the root
+/// forwards it) is refused by the worker too.
+#[test]
+fn worker_rejects_a_polygon_whose_length_does_not_match_its_vertex_count() {
+    let mut obj = vec![MsgType::Polygon as u32];
+    obj.extend(polygon(2));
+    let r = run(vec![now(view()), later(msg(2, MsgType::Object, &obj))]);
     r.expect_fault(
-        owner,
+        2,
         "polygon message length does not match its vertex count",
         2,
     );
@@ -1002,10 +1013,10 @@ fn worker_rejects_a_transfer_without_tables_or_too_long() {
 #[test]
 fn worker_rejects_more_transfers_than_its_inbox() {
     let bad = (0..ppds_node::layout::MAX_XFER + 1)
-        .map(|_| after(1, msg(2, MsgType::Transfer, &[7; 3])))
+        .map(|_| after(1, msg(2, MsgType::Transfer, &sphere_record())))
         .collect();
     let r = run(after_first_frame(2, bad));
-    r.expect_fault(2, "XFER inbox full (or the record too long)", 3);
+    r.expect_fault(2, "XFER inbox full (or the record too long)", 8);
     r.expect_frame_complete();
 }
 
@@ -1081,6 +1092,419 @@ fn worker_rejects_a_page_shorter_than_its_prefix_in_the_link_layer() {
     r.expect_fault(1, "a message's prefix does not fit its length", 4);
 }
 
+// ---- message lengths ------------------------------------------------------------------
+//
+// `root_message` and the worker's `handle` / `receive_object` check every message whose
+// length its type fixes (`docs/protocol.md`; with one-word scalars here, w = 1) before
+// they read its payload. Until then a short PACK, OBJ, LOBJ, BV, … took the stale words
+// of an earlier message in its landing buffer (or ring slot) as its own, and a long one
+// left words unread, silently. Each test sends one message of the wrong length, short or
+// long, its words otherwise right (`sized`), and expects the receiver's own reason with
+// the length word as the value.
+
+/// `payload` cut to `len` words, or padded with zero words to it: a message of the wrong
+/// length whose words are right as far as they go.
+fn sized(payload: &[u32], len: usize) -> Vec<u32> {
+    let mut p = payload.to_vec();
+    p.resize(len, 0);
+    p
+}
+
+/// A run whose PC sends `bad` to the root as its first message.
+fn root_first(kind: MsgType, payload: &[u32], len: usize) -> Run {
+    run(vec![now(msg(0, kind, &sized(payload, len)))])
+}
+
+/// FROM, AT, UP: a v3 (3 words).
+#[test]
+fn root_rejects_a_from_of_the_wrong_length() {
+    let r = root_first(MsgType::From, &[s(0.0), s(0.0), s(10.0)], 2);
+    r.expect_fault(0, "FROM of the wrong length", 2);
+}
+
+#[test]
+fn root_rejects_an_at_of_the_wrong_length() {
+    let r = root_first(MsgType::At, &[s(0.0), s(0.0), s(0.0)], 4);
+    r.expect_fault(0, "AT of the wrong length", 4);
+}
+
+#[test]
+fn root_rejects_an_up_of_the_wrong_length() {
+    let r = root_first(MsgType::Up, &[s(0.0), s(1.0), s(0.0)], 1);
+    r.expect_fault(0, "UP of the wrong length", 1);
+}
+
+/// ANGLE: one scalar.
+#[test]
+fn root_rejects_an_angle_of_the_wrong_length() {
+    let r = root_first(MsgType::Angle, &[s(40.0)], 2);
+    r.expect_fault(0, "ANGLE of the wrong length", 2);
+}
+
+/// RES: width, height.
+#[test]
+fn root_rejects_a_resolution_of_the_wrong_length() {
+    let r = root_first(MsgType::Resolution, &[W, H], 1);
+    r.expect_fault(0, "RES of the wrong length", 1);
+}
+
+/// BKGND: an rgb (3 words).
+#[test]
+fn root_rejects_a_background_of_the_wrong_length() {
+    let r = root_first(MsgType::Background, &[s(0.1), s(0.1), s(0.2)], 4);
+    r.expect_fault(0, "BKGND of the wrong length", 4);
+}
+
+/// LITE: a v3.
+#[test]
+fn root_rejects_a_light_of_the_wrong_length() {
+    let r = root_first(MsgType::Light, &[s(-10.0), s(10.0), s(10.0)], 2);
+    r.expect_fault(0, "LITE of the wrong length", 2);
+}
+
+/// SURF: rgb, kd, ks, shine, kt, ior (8 words).
+#[test]
+fn root_rejects_a_surface_of_the_wrong_length() {
+    let f = [1.0, 0.5, 0.5, 0.8, 0.0, 20.0, 0.0, 1.0].map(s);
+    let r = root_first(MsgType::Surface, &f, 7);
+    r.expect_fault(0, "SURF of the wrong length", 7);
+}
+
+/// BOUNDS: min v3, max v3 (6 words).
+#[test]
+fn root_rejects_bounds_of_the_wrong_length() {
+    let r = root_first(MsgType::Bounds, &BOUNDS.map(s), 7);
+    r.expect_fault(0, "BOUNDS of the wrong length", 7);
+}
+
+/// A run whose PC sends the view and then `bad` to the root.
+fn root_after_view(kind: MsgType, payload: &[u32], len: usize) -> Run {
+    run(vec![now(view()), now(msg(0, kind, &sized(payload, len)))])
+}
+
+/// SPHRE: id, surface, centre v3, radius (6 words).
+#[test]
+fn root_rejects_a_sphere_of_the_wrong_length() {
+    let p = [1, 0, s(-1.5), s(1.0), s(0.0), s(1.0)];
+    let r = root_after_view(MsgType::Sphere, &p, 5);
+    r.expect_fault(0, "SPHRE of the wrong length", 5);
+}
+
+/// CON: id, surface, base v3, base radius, apex v3, apex radius (10 words).
+#[test]
+fn root_rejects_a_cone_of_the_wrong_length() {
+    let p = [
+        1,
+        0,
+        s(0.0),
+        s(0.0),
+        s(0.0),
+        s(0.5),
+        s(0.0),
+        s(1.0),
+        s(0.0),
+        s(0.5),
+    ];
+    let r = root_after_view(MsgType::Cone, &p, 11);
+    r.expect_fault(0, "CON of the wrong length", 11);
+}
+
+/// PATCH: id, surface, 3 × (vertex v3, normal v3) (20 words).
+#[test]
+fn root_rejects_a_patch_of_the_wrong_length() {
+    let mut p = vec![1, 0];
+    for v in [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+        p.extend(v.map(s));
+        p.extend([0.0, 0.0, 1.0].map(s));
+    }
+    let r = root_after_view(MsgType::Patch, &p, 19);
+    r.expect_fault(0, "PATCH of the wrong length", 19);
+}
+
+/// POLY: id, surface and n must be there before the count can be compared with the
+/// vertices (`root_rejects_a_polygon_whose_length_does_not_match_its_vertex_count`).
+#[test]
+fn root_rejects_a_polygon_too_short_to_hold_its_count() {
+    let r = root_after_view(MsgType::Polygon, &polygon(3), 2);
+    r.expect_fault(0, "POLY too short to hold its vertex count", 2);
+}
+
+/// START: frames, flags, block rows, max pixels, ε, seed, speed (7 words), then
+/// optionally the moving count (8) and the nets' threshold (9); 6 and 10 are neither.
+#[test]
+fn root_rejects_a_start_of_the_wrong_length() {
+    let p = [1, 0, 4, 256, s(1e-4), 0, s(1.0), 0, s(0.01)];
+    for len in [6, 10] {
+        let mut v = view();
+        v.extend(spheres());
+        v.extend(msg(0, MsgType::Start, &sized(&p, len)));
+        let r = run(vec![now(v)]);
+        r.expect_fault(0, "START of the wrong length", len as u32);
+    }
+}
+
+/// STOP (PC → root): no payload; here after the first frame, in place of the PC's STOP.
+#[test]
+fn root_rejects_a_stop_of_the_wrong_length() {
+    let r = run(after_first_frame(
+        1,
+        vec![after(1, msg(0, MsgType::Stop, &sized(&[], 1)))],
+    ));
+    r.expect_fault(0, "STOP of the wrong length", 1);
+    r.expect_frame_complete();
+}
+
+/// GO, BYE, RQ (workers → root, here from the PC): no payload.
+#[test]
+fn root_rejects_a_go_of_the_wrong_length() {
+    let r = root_first(MsgType::Go, &[], 1);
+    r.expect_fault(0, "GO of the wrong length", 1);
+}
+
+#[test]
+fn root_rejects_a_bye_of_the_wrong_length() {
+    let r = root_first(MsgType::Bye, &[], 2);
+    r.expect_fault(0, "BYE of the wrong length", 2);
+}
+
+#[test]
+fn root_rejects_an_rq_of_the_wrong_length() {
+    let r = root_first(MsgType::Rq, &[], 1);
+    r.expect_fault(0, "RQ of the wrong length", 1);
+}
+
+/// UPDATE: whole (id, holds) pairs.
+#[test]
+fn root_rejects_an_update_of_the_wrong_length() {
+    let r = root_first(MsgType::Update, &[1, 1], 3);
+    r.expect_fault(0, "UPDATE of the wrong length (not whole pairs)", 3);
+}
+
+/// PIXLIST: whole (x0, y0, x1, y1) rectangles.
+#[test]
+fn root_rejects_a_pixlist_of_the_wrong_length() {
+    let r = root_first(MsgType::PixList, &[0, 0, 1, 1], 3);
+    r.expect_fault(0, "PIXLIST of the wrong length (not whole rectangles)", 3);
+}
+
+/// IMAGE: the four corners, then one pixel per pixel of the rectangle; fewer than 4
+/// words, or pixels that do not fill the rectangle (a 2 × 2 block with 3 pixels, or 5),
+/// are refused before the root relays the block.
+#[test]
+fn root_rejects_an_image_of_the_wrong_length() {
+    let block = [0, 0, 1, 1, 9, 9, 9, 9];
+    for (len, reason) in [
+        (3, "IMAGE too short to hold its corners"),
+        (7, "IMAGE length does not match its corners"),
+        (9, "IMAGE length does not match its corners"),
+    ] {
+        let r = run(after_first_frame(
+            1,
+            vec![after(1, msg(0, MsgType::Image, &sized(&block, len)))],
+        ));
+        r.expect_fault(0, reason, len as u32);
+        r.expect_frame_complete();
+    }
+}
+
+/// A run whose PC sends the view and, once the root has sent its own, `bad` to worker
+/// `node`.
+fn worker_after_view(node: u32, kind: MsgType, payload: &[u32], len: usize) -> Run {
+    run(vec![
+        now(view()),
+        later(msg(node, kind, &sized(payload, len))),
+    ])
+}
+
+/// VIEW: from, at, up, angle, width, height, background, lights, surfaces, worker index,
+/// workers (19 words), here one short, before the root's own VIEW.
+#[test]
+fn worker_rejects_a_view_of_the_wrong_length() {
+    let mut p: Vec<u32> = [0.0, 0.0, 10.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 40.0]
+        .map(s)
+        .to_vec();
+    p.extend([W, H]);
+    p.extend([0.1, 0.1, 0.2].map(s));
+    p.extend([1, 2, 0, 3]);
+    let r = run(vec![now(msg(1, MsgType::View, &sized(&p, 18)))]);
+    r.expect_fault(1, "VIEW of the wrong length", 18);
+}
+
+/// LITE (root → worker): index, v3.
+#[test]
+fn worker_rejects_a_light_of_the_wrong_length() {
+    let r = worker_after_view(3, MsgType::NodeLight, &[0, s(1.0), s(1.0), s(1.0)], 3);
+    r.expect_fault(3, "LITE of the wrong length", 3);
+}
+
+/// SURF (root → worker): index, rgb, kd, ks, shine, kt, ior.
+#[test]
+fn worker_rejects_a_surface_of_the_wrong_length() {
+    let mut p = vec![0];
+    p.extend([1.0, 0.5, 0.5, 0.8, 0.0, 20.0, 0.0, 1.0].map(s));
+    let r = worker_after_view(2, MsgType::NodeSurface, &p, 10);
+    r.expect_fault(2, "SURF of the wrong length", 10);
+}
+
+/// OBJ: kind, id and surface come first, whatever the kind.
+#[test]
+fn worker_rejects_an_object_too_short_to_hold_its_kind_id_and_surface() {
+    let r = worker_after_view(1, MsgType::Object, &[MsgType::Sphere as u32, 1, 0], 2);
+    r.expect_fault(1, "OBJ too short to hold its kind, id and surface", 2);
+}
+
+/// OBJ (sphere): kind, id, surface, centre v3, radius (7 words).
+#[test]
+fn worker_rejects_a_sphere_object_of_the_wrong_length() {
+    let p = [MsgType::Sphere as u32, 1, 0, s(2.5), s(2.5), s(0.0), s(0.3)];
+    let r = worker_after_view(2, MsgType::Object, &p, 6);
+    r.expect_fault(2, "OBJ (sphere) of the wrong length", 6);
+}
+
+/// OBJ (cone): kind, id, surface, base v3, base radius, apex v3, apex radius (11).
+#[test]
+fn worker_rejects_a_cone_object_of_the_wrong_length() {
+    let mut p = vec![MsgType::Cone as u32, 1, 0];
+    p.extend([0.0, 0.0, 0.0, 0.5, 0.0, 1.0, 0.0, 0.5].map(s));
+    let r = worker_after_view(3, MsgType::Object, &p, 12);
+    r.expect_fault(3, "OBJ (cone) of the wrong length", 12);
+}
+
+/// OBJ (polygon): kind, id, surface and the count before the count can be compared.
+#[test]
+fn worker_rejects_a_polygon_object_too_short_to_hold_its_count() {
+    let mut p = vec![MsgType::Polygon as u32];
+    p.extend(polygon(3));
+    let r = worker_after_view(1, MsgType::Object, &p, 3);
+    r.expect_fault(1, "OBJ (polygon) too short to hold its vertex count", 3);
+}
+
+/// OBJ (patch): kind, id, surface, 3 × (vertex v3, normal v3) (21 words).
+#[test]
+fn worker_rejects_a_patch_object_of_the_wrong_length() {
+    let mut p = vec![MsgType::Patch as u32, 1, 0];
+    for v in [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+        p.extend(v.map(s));
+        p.extend([0.0, 0.0, 1.0].map(s));
+    }
+    let r = worker_after_view(2, MsgType::Object, &p, 20);
+    r.expect_fault(2, "OBJ (patch) of the wrong length", 20);
+}
+
+/// LOBJ: flags, frames, ε, bounds (6), threshold (10 words); the 3 words of flags,
+/// frames and ε alone would leave the worker's space and threshold stale.
+#[test]
+fn worker_rejects_a_last_object_of_the_wrong_length() {
+    let mut p = vec![0, 1, s(1e-4)];
+    p.extend(BOUNDS.map(s));
+    p.push(s(0.01));
+    let r = worker_after_view(1, MsgType::LastObject, &p, 3);
+    r.expect_fault(1, "LOBJ of the wrong length", 3);
+}
+
+/// BV: node, min v3, max v3 (7 words).
+#[test]
+fn worker_rejects_a_bv_of_the_wrong_length() {
+    let mut p = vec![2];
+    p.extend([-1.0, -1.0, -1.0, 1.0, 1.0, 1.0].map(s));
+    let r = worker_after_view(1, MsgType::Bv, &p, 6);
+    r.expect_fault(1, "BV of the wrong length", 6);
+}
+
+/// PACK: xmin, ymin, xmax, ymax, tile (5 words), after the first frame.
+#[test]
+fn worker_rejects_a_pack_of_the_wrong_length() {
+    let r = run(after_first_frame(
+        1,
+        vec![after(1, msg(1, MsgType::Pack, &sized(&[0, 0, 1, 1, 1], 4)))],
+    ));
+    r.expect_fault(1, "PACK of the wrong length", 4);
+    r.expect_frame_complete();
+}
+
+/// WAIT and STOP (root → worker): no payload.
+#[test]
+fn worker_rejects_a_wait_of_the_wrong_length() {
+    let r = worker_after_view(2, MsgType::Wait, &[], 1);
+    r.expect_fault(2, "WAIT of the wrong length", 1);
+}
+
+#[test]
+fn worker_rejects_a_stop_of_the_wrong_length() {
+    let r = worker_after_view(3, MsgType::Stop, &[], 1);
+    r.expect_fault(3, "STOP of the wrong length", 1);
+}
+
+/// REQMEM: the requester (1 word).
+#[test]
+fn worker_rejects_a_reqmem_of_the_wrong_length() {
+    let r = worker_after_view(2, MsgType::ReqMem, &[3], 2);
+    r.expect_fault(2, "REQMEM of the wrong length", 2);
+}
+
+/// NFRAME: the frame (1 word).
+#[test]
+fn worker_rejects_an_nframe_of_the_wrong_length() {
+    let r = worker_after_view(1, MsgType::NFrame, &[1], 2);
+    r.expect_fault(1, "NFRAME of the wrong length", 2);
+}
+
+/// FLASH: no payload.
+#[test]
+fn worker_rejects_a_flash_of_the_wrong_length() {
+    let r = worker_after_view(3, MsgType::Flash, &[], 1);
+    r.expect_fault(3, "FLASH of the wrong length", 1);
+}
+
+/// NETMAP: the last flag, then ids; an empty one has no flag.
+#[test]
+fn worker_rejects_a_netmap_too_short_to_hold_its_last_flag() {
+    let r = worker_after_view(3, MsgType::NetMap, &[1], 0);
+    r.expect_fault(3, "NETMAP too short to hold its last flag", 0);
+}
+
+/// LUXES and SHADOWS: (object, related object), 2 words.
+#[test]
+fn worker_rejects_a_luxes_of_the_wrong_length() {
+    let r = worker_after_view(1, MsgType::Luxes, &[1, 2], 1);
+    r.expect_fault(1, "LUXES of the wrong length", 1);
+}
+
+#[test]
+fn worker_rejects_a_shadows_of_the_wrong_length() {
+    let r = worker_after_view(2, MsgType::Shadows, &[1, 2], 3);
+    r.expect_fault(2, "SHADOWS of the wrong length", 3);
+}
+
+/// An XFER record: a sphere (kind 1, id 1, surface 0, centre, radius, radius²), the
+/// 3 + 5w words of `ppds_raytrace::layout::sphere::words`.
+fn sphere_record() -> Vec<u32> {
+    let mut p = vec![1, 1, 0];
+    p.extend([0.0, 0.0, 0.0, 0.5, 0.25].map(s));
+    p
+}
+
+/// XFER: the record's length is its kind's (`record_words`); a sphere record one word
+/// short, or one of no known kind, is refused (in an animated run, after frame 0, so the
+/// worker has its XFER inbox).
+#[test]
+fn worker_rejects_a_transfer_of_the_wrong_length_for_its_kind() {
+    let mut unknown = sphere_record();
+    unknown[0] = 9;
+    for (rec, len) in [(sphere_record(), 7), (unknown, 8)] {
+        let r = run(after_first_frame(
+            2,
+            vec![after(1, msg(2, MsgType::Transfer, &sized(&rec, len)))],
+        ));
+        r.expect_fault(
+            2,
+            "XFER record of the wrong length for its kind",
+            len as u32,
+        );
+        r.expect_frame_complete();
+    }
+}
+
 // ---- malformed input that once panicked the firmware, or passed unchecked -------------
 //
 // The dev profile keeps overflow checks on (`Cargo.toml`: "a wrap that the hardware does
@@ -1107,21 +1531,26 @@ fn root_rejects_a_motion_with_a_huge_count() {
 
 /// `receive_object`, POLY: `4 + n * 3 * w` with n = 0x5555_5556 overflowed (firmware/
 /// node/src/lib.rs, `receive_object`) before the length comparison, a panic until the
-/// check was made with checked arithmetic. The root forwards such a POLY from the PC
-/// unchanged (its own box clamps the count).
+/// check was made with checked arithmetic. (The root, which once forwarded such a POLY
+/// from the PC unchanged, its box clamping the count, now makes the same checked
+/// comparison first: the second run.)
 #[test]
 fn worker_rejects_a_polygon_with_a_huge_vertex_count() {
-    let mut p = vec![4, 1, 0x5555_5556];
-    for v in [[2.0, 2.0, 0.0], [2.8, 2.0, 0.0], [2.4, 2.8, 0.0]] {
-        p.extend(v.map(s));
-    }
+    let mut obj = vec![MsgType::Polygon as u32];
+    obj.extend(polygon(0x5555_5556));
+    let r = run(vec![now(view()), later(msg(1, MsgType::Object, &obj))]);
+    r.expect_fault(
+        1,
+        "polygon message length does not match its vertex count",
+        0x5555_5556,
+    );
     let mut v = view();
-    v.extend(msg(0, MsgType::Polygon, &p));
+    v.extend(msg(0, MsgType::Polygon, &polygon(0x5555_5556)));
     v.extend(start(1));
     let r = run(vec![now(v)]);
     r.expect_fault(
-        owner_of([2.0, 2.0, 0.0], [2.8, 2.8, 0.0]),
-        "polygon message length does not match its vertex count",
+        0,
+        "POLY length does not match its vertex count",
         0x5555_5556,
     );
 }

@@ -984,12 +984,23 @@ fn handle<S: Scalar, M: Machine>(
     h: &Header,
     payload: Addr,
 ) {
+    use ppds_raytrace::layout as rec;
     let net = *net;
     let mb = *mb;
     let mut c = Cursor::new(payload);
     let w = S::WORDS as u32;
+    // Every message whose length its type fixes (or its first words compute) is checked
+    // before its payload is read: a short one would otherwise read the stale words of
+    // an earlier message in the landing buffer, a long one leave words unread, both
+    // silently. The checks compare the header's length with `S::WORDS` only, so a valid
+    // message costs not one emulated cycle more. Layouts: `docs/protocol.md`.
     match h.msg_type() {
         Some(MsgType::View) => {
+            // "Root → workers", VIEW: from, at, up (v3), angle (s), width, height,
+            // background (rgb), lights, surfaces, worker index, workers.
+            if h.length != 13 * w + 6 {
+                m.fault("VIEW of the wrong length", h.length);
+            }
             let from = read_vec::<S, M>(m, &mut c);
             let at = read_vec::<S, M>(m, &mut c);
             let up = read_vec::<S, M>(m, &mut c);
@@ -1054,6 +1065,10 @@ fn handle<S: Scalar, M: Machine>(
             m.write(G_EARLY_BV, 0);
         }
         Some(MsgType::NodeLight) => {
+            // "Root → workers", LITE (node): index, v3.
+            if h.length != 1 + 3 * w {
+                m.fault("LITE of the wrong length", h.length);
+            }
             let i = c.word(m);
             let p = read_vec::<S, M>(m, &mut c);
             if let Some(scene) = open_scene::<S, M>(m) {
@@ -1063,6 +1078,10 @@ fn handle<S: Scalar, M: Machine>(
             }
         }
         Some(MsgType::NodeSurface) => {
+            // "Root → workers", SURF (node): index, rgb, kd, ks, shine, kt, ior.
+            if h.length != 1 + 8 * w {
+                m.fault("SURF of the wrong length", h.length);
+            }
             let i = c.word(m);
             let color = read_vec::<S, M>(m, &mut c);
             let kd = read_scalar(m, &mut c);
@@ -1089,6 +1108,13 @@ fn handle<S: Scalar, M: Machine>(
         }
         Some(MsgType::Object) => receive_object::<S, M>(m, &mut c, h.length),
         Some(MsgType::LastObject) => {
+            // "Root → workers", LOBJ: flags, frames, ε (s), and (the root's `run`, which
+            // always sends them) the scene's bounds (min v3, max v3) and the nets'
+            // threshold (s). Without them a worker's space and its nets' threshold
+            // would be stale words.
+            if h.length != 2 + 8 * w {
+                m.fault("LOBJ of the wrong length", h.length);
+            }
             let flags = c.word(m);
             let frames = c.word(m);
             let eps = read_scalar::<S, M>(m, &mut c);
@@ -1098,23 +1124,20 @@ fn handle<S: Scalar, M: Machine>(
                 scene.set_epsilon(m, eps);
             }
             // The scene's bounds and the nets' threshold (after ε).
-            let mut have = 2 + w;
-            if h.length >= have + 7 * w {
-                for k in 0..6 {
-                    let v = read_scalar::<S, M>(m, &mut c);
-                    m.store(G_BOUNDS + k * w, v);
-                }
-                let t = read_scalar::<S, M>(m, &mut c);
-                m.store(G_THRESHOLD, t);
-                have += 7 * w;
+            for k in 0..6 {
+                let v = read_scalar::<S, M>(m, &mut c);
+                m.store(G_BOUNDS + k * w, v);
             }
-            for _ in have..h.length {
-                let _ = c.word(m);
-            }
+            let t = read_scalar::<S, M>(m, &mut c);
+            m.store(G_THRESHOLD, t);
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_LOBJ);
         }
         Some(MsgType::Bv) => {
+            // "Worker ↔ worker", BV: node, min v3, max v3.
+            if h.length != 1 + 6 * w {
+                m.fault("BV of the wrong length", h.length);
+            }
             let node = c.word(m);
             let mut e = [[S::zero(); 2]; 3];
             for hi in 0..2 {
@@ -1143,6 +1166,10 @@ fn handle<S: Scalar, M: Machine>(
             }
         }
         Some(MsgType::Pack) => {
+            // "Root → workers", PACK: xmin, ymin, xmax, ymax, tile.
+            if h.length != 5 {
+                m.fault("PACK of the wrong length", h.length);
+            }
             let t = m.read(G_PACK_TAIL);
             let slot = PACK_RING + (t % PACK_SLOTS) * 5;
             for k in 0..5 {
@@ -1154,12 +1181,24 @@ fn handle<S: Scalar, M: Machine>(
             }
             m.write(G_PACK_TAIL, t.wrapping_add(1));
         }
-        Some(MsgType::Wait) => {}
+        // "Root → workers": WAIT and STOP have no payload.
+        Some(MsgType::Wait) => {
+            if h.length != 0 {
+                m.fault("WAIT of the wrong length", h.length);
+            }
+        }
         Some(MsgType::Stop) => {
+            if h.length != 0 {
+                m.fault("STOP of the wrong length", h.length);
+            }
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_STOP);
         }
         Some(MsgType::ReqMem) => {
+            // "Worker ↔ worker", REQMEM: requester.
+            if h.length != 1 {
+                m.fault("REQMEM of the wrong length", h.length);
+            }
             let requester = c.word(m);
             if m.read(G_BUILT) == 1 {
                 serve(m, &net, &mb, requester);
@@ -1221,10 +1260,11 @@ fn handle<S: Scalar, M: Machine>(
             }
         }
         Some(MsgType::NFrame) => {
-            let frame = c.word(m);
-            for _ in 1..h.length {
-                let _ = c.word(m);
+            // "Root → workers", NFRAME: frame (the root's `run` sends 1 word).
+            if h.length != 1 {
+                m.fault("NFRAME of the wrong length", h.length);
             }
+            let frame = c.word(m);
             m.write(G_NFRAME, frame);
         }
         Some(MsgType::Transfer) => {
@@ -1236,22 +1276,49 @@ fn handle<S: Scalar, M: Machine>(
             }
             let slot = Anim::at(anim).xfer + n * XFER_SLOT;
             m.write(slot, h.length);
+            // The record's size is its kind's (`record_words`, which `anim.rs` sends): the
+            // kind and a polygon's count are kept as they pass, so the check reads
+            // nothing more. A record of another size would be copied into the object
+            // list with its neighbour's words, or cut short.
+            let (mut kind, mut count) = (u32::MAX, 0);
             for k in 0..h.length {
                 let v = c.word(m);
                 m.write(slot + 1 + k, v);
+                if k == rec::obj::KIND {
+                    kind = v;
+                } else if k == rec::polygon::count(w) {
+                    count = v;
+                }
+            }
+            let words = match rec::Kind::from_word(kind) {
+                Some(rec::Kind::Sphere) => rec::sphere::words(w) as u64,
+                Some(rec::Kind::Cone) => rec::cone::words(w) as u64,
+                Some(rec::Kind::Patch) => rec::patch::words(w) as u64,
+                Some(rec::Kind::Polygon) => rec::polygon::words(w, count),
+                _ => 0,
+            };
+            if words != h.length as u64 {
+                m.fault("XFER record of the wrong length for its kind", h.length);
             }
             m.write(G_XFER_N, n + 1);
         }
         Some(MsgType::Flash) => {
-            for _ in 0..h.length {
-                let _ = c.word(m);
+            // A barrier, header only (`docs/coherence.md`, "Object partitioning during
+            // animation"; `anim.rs` sends it with length 0; `docs/protocol.md` has no
+            // table for the animation messages).
+            if h.length != 0 {
+                m.fault("FLASH of the wrong length", h.length);
             }
             let n = m.read(G_FLASH);
             m.write(G_FLASH, n + 1);
         }
         Some(MsgType::NetMap) => {
-            // last flag, then ids of objects on moved objects' nets.
-            let last = if h.length > 0 { c.word(m) } else { 1 };
+            // last flag, then ids of objects on moved objects' nets (`anim.rs`, which
+            // sends `1 + n` words, n ≥ 0; `docs/coherence.md`): the flag must be there.
+            if h.length == 0 {
+                m.fault("NETMAP too short to hold its last flag", h.length);
+            }
+            let last = c.word(m);
             let anim = m.read(G_ANIM);
             if anim == 0 {
                 m.fault("NETMAP without animation tables", h.length);
@@ -1273,12 +1340,16 @@ fn handle<S: Scalar, M: Machine>(
         }
         Some(k @ (MsgType::Luxes | MsgType::Shadows)) => {
             // (object, related object): an entry for an object of this worker's
-            // permanent memory, seen by another worker.
-            let x = if h.length > 0 { c.word(m) } else { 0 };
-            let y = if h.length > 1 { c.word(m) } else { 0 };
-            for _ in 2..h.length {
-                let _ = c.word(m);
+            // permanent memory, seen by another worker (`NetObserver::commit` sends
+            // exactly these 2 words).
+            if h.length != 2 {
+                if k == MsgType::Luxes {
+                    m.fault("LUXES of the wrong length", h.length);
+                }
+                m.fault("SHADOWS of the wrong length", h.length);
             }
+            let x = c.word(m);
+            let y = c.word(m);
             if let Some(nets) = nets::Nets::of(m) {
                 let kind = if k == MsgType::Luxes {
                     nets::ILLUM
@@ -1326,19 +1397,35 @@ fn open_scene<S: Scalar, M: Machine>(m: &mut M) -> Option<Scene> {
 
 /// OBJ: kind, id, surface, the shape's data → a record in the permanent arena, its address
 /// on the list.
+///
+/// The length is checked before each part is read (`docs/protocol.md`, "Root → workers",
+/// OBJ: the kind, then the PC's payload of "Start-up: PC → root"): kind, id and surface
+/// first, then the shape's data, whose size the kind fixes (a polygon's, its count).
 fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32) {
     use ppds_raytrace::{store_cone, store_patch, store_polygon, store_sphere};
+    let w = S::WORDS as u32;
+    if len < 3 {
+        m.fault("OBJ too short to hold its kind, id and surface", len);
+    }
     let kind = port.word(m);
     let id = port.word(m);
     let surface = port.word(m);
     let mut perm = Arena::from_words(load4(m, G_PERM));
     let stored = match MsgType::from_code(kind) {
         Some(MsgType::Sphere) => {
+            // SPHRE: centre v3, radius.
+            if len != 3 + 4 * w {
+                m.fault("OBJ (sphere) of the wrong length", len);
+            }
             let c = read_vec::<S, M>(m, port);
             let r = read_scalar(m, port);
             store_sphere(m, &mut perm, id, surface, c, r)
         }
         Some(MsgType::Cone) => {
+            // CON: base v3, base radius, apex v3, apex radius.
+            if len != 3 + 8 * w {
+                m.fault("OBJ (cone) of the wrong length", len);
+            }
             let b = read_vec::<S, M>(m, port);
             let rb = read_scalar(m, port);
             let a = read_vec::<S, M>(m, port);
@@ -1346,8 +1433,11 @@ fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32)
             store_cone(m, &mut perm, id, surface, b, rb, a, ra)
         }
         Some(MsgType::Polygon) => {
+            // POLY: n, n × v3.
+            if len < 4 {
+                m.fault("OBJ (polygon) too short to hold its vertex count", len);
+            }
             let n = port.word(m);
-            let w = S::WORDS as u32;
             // Checked: a corrupt count must not overflow the check meant to catch it.
             if n.checked_mul(3 * w).and_then(|x| x.checked_add(4)) != Some(len) {
                 m.fault("polygon message length does not match its vertex count", n);
@@ -1357,6 +1447,10 @@ fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32)
             })
         }
         Some(MsgType::Patch) => {
+            // PATCH: 3 × (vertex v3, normal v3).
+            if len != 3 + 18 * w {
+                m.fault("OBJ (patch) of the wrong length", len);
+            }
             let mut v = [Vec3::zero(); 3];
             let mut nrm = [Vec3::zero(); 3];
             for k in 0..3 {

@@ -505,8 +505,9 @@ fn next_request<M: Machine>(m: &mut M) -> Option<u32> {
     })
 }
 
-/// The box of an object in the ring slot (kind word, then the PC's payload).
-fn object_box<S: Scalar, M: Machine>(m: &mut M, slot: Addr) -> Bounds<S> {
+/// The box of an object in the ring slot (kind word, then the PC's payload; `len` words
+/// in all, the slot's length word).
+fn object_box<S: Scalar, M: Machine>(m: &mut M, slot: Addr, len: u32) -> Bounds<S> {
     let w = S::WORDS as u32;
     let kind = m.read(slot);
     let p = slot + 3; // after kind, id, surface
@@ -533,7 +534,15 @@ fn object_box<S: Scalar, M: Machine>(m: &mut M, slot: Addr) -> Bounds<S> {
             grow(&mut b, c1, r1);
         }
         Some(MsgType::Polygon) => {
-            let n = m.read(p).min((MAX_OBJECT_WORDS - 4) / (3 * w));
+            // `docs/protocol.md`, POLY: id, surface, n, n × v3, so kind and all are
+            // 4 + 3nw words. Checked: a corrupt count must not overflow the check (nor a
+            // short polygon's box take stale ring words as vertices and send it to the
+            // wrong workers, or to none).
+            let count = m.read(p);
+            if count.checked_mul(3 * w).and_then(|x| x.checked_add(4)) != Some(len) {
+                m.fault("POLY length does not match its vertex count", count);
+            }
+            let n = count.min((MAX_OBJECT_WORDS - 4) / (3 * w));
             for k in 0..n {
                 m.charge(Overhead::LoopIteration);
                 let c = v(m, p + 1 + 3 * w * k);
@@ -562,7 +571,7 @@ fn forward_object<S: Scalar, M: Machine>(
 ) {
     m.charge(Overhead::Call);
     let len = m.read(slot + MAX_OBJECT_WORDS - 1);
-    let b = object_box::<S, M>(m, slot);
+    let b = object_box::<S, M>(m, slot, len);
     let mask = assign(bounds, tiles, &b);
     // Spheres can move: keep their centres and who holds them.
     let movers = m.read(G_MOVERS);
@@ -963,7 +972,13 @@ impl<S, M: Machine> Receiver<M> for RootRx<S> {
                 Place::Direct(OBJ_RING + (t % OBJ_SLOTS) * MAX_OBJECT_WORDS + 1)
             }
             Some(MsgType::Motion) => {
-                if h.length > MOTION_SLOT_WORDS - 1 || h.length < 2 {
+                // `docs/coherence.md`, "Motion": frame, n, n × (id, centre). The count
+                // against the length is checked once the message is in
+                // (`root_message`); here only what must hold before it is placed.
+                if h.length < 2 {
+                    m.fault("MOTION too short to hold its frame and count", h.length);
+                }
+                if h.length > MOTION_SLOT_WORDS - 1 {
                     m.fault("MOTION message longer than the root's buffer", h.length);
                 }
                 let t = m.read(G_MOTION_TAIL);
@@ -1008,19 +1023,48 @@ fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
     let w = m.read(G_SCALAR_WORDS);
     let scalars =
         |m: &mut M, c: &mut Cursor, k: u32, n: u32| read_words(m, c, G_SCALARS + k * w, n * w);
+    // Every message whose length its type fixes (or its first words compute) is checked
+    // before its payload is read: a short one would otherwise take the stale words of an
+    // earlier message in the landing buffer (or the ring slot), a long one leave words
+    // unread, both silently. The checks compare the header's length with `w` (already
+    // read above) only, so a valid message costs not one emulated cycle more. Layouts:
+    // `docs/protocol.md`, "Start-up: PC → root" and "Workers → root"; MOTION,
+    // `docs/coherence.md`.
+    let want = |m: &mut M, what: &'static str, words: u32| {
+        if h.length != words {
+            m.fault(what, h.length);
+        }
+    };
     match h.msg_type() {
-        Some(MsgType::From) => scalars(m, &mut c, S_FROM, 3),
-        Some(MsgType::At) => scalars(m, &mut c, S_AT, 3),
-        Some(MsgType::Up) => scalars(m, &mut c, S_UP, 3),
-        Some(MsgType::Angle) => scalars(m, &mut c, S_ANGLE, 1),
+        Some(MsgType::From) => {
+            want(m, "FROM of the wrong length", 3 * w);
+            scalars(m, &mut c, S_FROM, 3)
+        }
+        Some(MsgType::At) => {
+            want(m, "AT of the wrong length", 3 * w);
+            scalars(m, &mut c, S_AT, 3)
+        }
+        Some(MsgType::Up) => {
+            want(m, "UP of the wrong length", 3 * w);
+            scalars(m, &mut c, S_UP, 3)
+        }
+        Some(MsgType::Angle) => {
+            want(m, "ANGLE of the wrong length", w);
+            scalars(m, &mut c, S_ANGLE, 1)
+        }
         Some(MsgType::Resolution) => {
+            want(m, "RES of the wrong length", 2);
             let wd = c.word(m);
             let ht = c.word(m);
             m.write(G_WIDTH, wd);
             m.write(G_HEIGHT, ht);
         }
-        Some(MsgType::Background) => scalars(m, &mut c, S_BG, 3),
+        Some(MsgType::Background) => {
+            want(m, "BKGND of the wrong length", 3 * w);
+            scalars(m, &mut c, S_BG, 3)
+        }
         Some(MsgType::Light) => {
+            want(m, "LITE of the wrong length", 3 * w);
             let n = m.read(G_LIGHTS);
             if n >= MAX_LIGHTS {
                 m.fault("more lights than the root holds", n + 1);
@@ -1029,6 +1073,8 @@ fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
             m.write(G_LIGHTS, n + 1);
         }
         Some(MsgType::Surface) => {
+            // rgb, kd, ks, shine, kt, ior.
+            want(m, "SURF of the wrong length", 8 * w);
             let n = m.read(G_SURFACES);
             if n >= MAX_SURFACES {
                 m.fault("more surfaces than the root holds", n + 1);
@@ -1037,12 +1083,27 @@ fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
             m.write(G_SURFACES, n + 1);
         }
         Some(MsgType::Bounds) => {
+            want(m, "BOUNDS of the wrong length", 6 * w);
             scalars(m, &mut c, S_BOUNDS, 6);
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_BOUNDS);
         }
         Some(k @ (MsgType::Sphere | MsgType::Cone | MsgType::Polygon | MsgType::Patch)) => {
-            // The payload is already in its ring slot (`RootRx::place`).
+            // The payload is already in its ring slot (`RootRx::place`); the main loop
+            // reads the shape from there for its box (`object_box`). id, surface, then
+            // SPHRE: centre v3, radius; CON: base v3, base radius, apex v3, apex
+            // radius; PATCH: 3 × (vertex v3, normal v3); POLY: n, n × v3 (its count is
+            // checked against the length where `object_box` reads it).
+            match k {
+                MsgType::Sphere => want(m, "SPHRE of the wrong length", 2 + 4 * w),
+                MsgType::Cone => want(m, "CON of the wrong length", 2 + 8 * w),
+                MsgType::Patch => want(m, "PATCH of the wrong length", 2 + 18 * w),
+                _ => {
+                    if h.length < 3 {
+                        m.fault("POLY too short to hold its vertex count", h.length);
+                    }
+                }
+            }
             let slot = payload - 1;
             m.write(slot, k as u32);
             m.write(slot + MAX_OBJECT_WORDS - 1, h.length + 1);
@@ -1050,6 +1111,12 @@ fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
             m.write(G_OBJ_TAIL, t.wrapping_add(1));
         }
         Some(MsgType::Start) => {
+            // frames, flags, block rows, max pixels, ε (s), seed, speed (s), then
+            // optionally the moving count, then optionally the nets' threshold (s)
+            // (`ppds_host::pc::encode`): 5 + 2w, 6 + 2w or 6 + 3w words.
+            if h.length != 5 + 2 * w && h.length != 6 + 2 * w && h.length != 6 + 3 * w {
+                m.fault("START of the wrong length", h.length);
+            }
             let frames = c.word(m);
             let flags = c.word(m);
             let rows = c.word(m);
@@ -1072,10 +1139,6 @@ fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
             }
             if h.length >= have + w {
                 read_words(m, &mut c, G_SCALARS + S_THRESHOLD * w, w);
-                have += w;
-            }
-            for _ in have..h.length {
-                let _ = c.word(m);
             }
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_START);
@@ -1095,7 +1158,11 @@ fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
             m.write(G_MOTION_TAIL, t.wrapping_add(1));
         }
         Some(MsgType::Update) => {
-            // Pairs (object id, 1 = now holds it / 0 = dropped it): the holder lists.
+            // Pairs (object id, 1 = now holds it / 0 = dropped it): the holder lists
+            // (`docs/coherence.md`, "MOVEDATA"; the workers' `anim.rs` sends whole pairs).
+            if !h.length.is_multiple_of(2) {
+                m.fault("UPDATE of the wrong length (not whole pairs)", h.length);
+            }
             for _ in 0..h.length / 2 {
                 let id = c.word(m);
                 let holds = c.word(m);
@@ -1109,15 +1176,19 @@ fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
                     }
                 }
             }
-            for _ in 0..h.length % 2 {
-                let _ = c.word(m);
-            }
             let n = m.read(G_UPDATES);
             m.write(G_UPDATES, n + 1);
         }
         Some(MsgType::PixList) => {
             // Rectangles (x0, y0, x1, y1), inclusive: recorded here, merged by the main
-            // loop once every worker has said GO.
+            // loop once every worker has said GO (`docs/coherence.md`, "Pixels to
+            // recalculate": n × (xmin, ymin, xmax, ymax)).
+            if !h.length.is_multiple_of(4) {
+                m.fault(
+                    "PIXLIST of the wrong length (not whole rectangles)",
+                    h.length,
+                );
+            }
             for _ in 0..h.length / 4 {
                 let x0 = c.word(m);
                 let y0 = c.word(m);
@@ -1136,15 +1207,15 @@ fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
                 m.write(e + 2, y0 | y1 << 16);
                 m.write(G_RECTS, n + 1);
             }
-            for _ in 0..h.length % 4 {
-                let _ = c.word(m);
-            }
         }
+        // STOP (PC → root) and the workers' GO, BYE and RQ have no payload.
         Some(MsgType::Stop) => {
+            want(m, "STOP of the wrong length", 0);
             let f = m.read(G_FLAGS);
             m.write(G_FLAGS, f | FLAG_STOP);
         }
         Some(MsgType::Go) => {
+            want(m, "GO of the wrong length", 0);
             let n = m.read(G_GO);
             m.write(G_GO, n + 1);
             if (h.source as usize) < MAX_NODES {
@@ -1153,15 +1224,23 @@ fn root_message<M: Machine>(m: &mut M, _port: u8, h: &Header, payload: Addr) {
             }
         }
         Some(MsgType::Bye) => {
+            want(m, "BYE of the wrong length", 0);
             let n = m.read(G_BYES);
             m.write(G_BYES, n + 1);
         }
         Some(MsgType::Rq) => {
+            want(m, "RQ of the wrong length", 0);
             let t = m.read(G_RQ_TAIL);
             m.write(RQ_RING + t % RQ_SLOTS, h.source);
             m.write(G_RQ_TAIL, t.wrapping_add(1));
         }
-        Some(MsgType::Image) => relay_image(m, &net, &mb, payload),
+        Some(MsgType::Image) => {
+            // xmin, ymin, xmax, ymax, then the pixels (`relay_image` checks their count).
+            if h.length < 4 {
+                m.fault("IMAGE too short to hold its corners", h.length);
+            }
+            relay_image(m, &net, &mb, payload)
+        }
         _ => m.fault("the root received a message it does not handle", h.kind),
     }
 }
@@ -1179,6 +1258,13 @@ fn relay_image<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, payload: Ad
     let y1 = m.read(msg + 7);
     let pixels =
         (x1.wrapping_sub(x0).wrapping_add(1)).wrapping_mul(y1.wrapping_sub(y0).wrapping_add(1));
+    // `docs/protocol.md`, "Workers → root": one pixel word per pixel of the inclusive
+    // rectangle, no more, no fewer (in u64: corrupt corners must not wrap into a match).
+    let area =
+        (x1 as u64 + 1).saturating_sub(x0 as u64) * (y1 as u64 + 1).saturating_sub(y0 as u64);
+    if x1 < x0 || y1 < y0 || area + 4 != length as u64 {
+        m.fault("IMAGE length does not match its corners", length);
+    }
     let got = m.read(G_PIXELS);
     m.write(G_PIXELS, got.wrapping_add(pixels));
     if !mb.send(m, net.pc_port, msg, HEADER_WORDS as u32 + length, buf) {
