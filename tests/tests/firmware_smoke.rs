@@ -8,7 +8,7 @@ use c40_sim::meter::C40;
 use c40_sim::topology::{self, Port, Topology};
 use c40_sim::{Network, Program, SimConfig};
 use ppds_node::{Worker, WorkerConfig};
-use ppds_protocol::{Header, MsgType, NetConfig, MAX_NODES, NO_ROUTE, PC};
+use ppds_protocol::{Header, MsgType, NetConfig, PC};
 use ppds_root::{Root, RootConfig, Tiles};
 use std::collections::VecDeque;
 
@@ -144,25 +144,8 @@ impl Device for FastPc {
 }
 
 fn net_config(t: &Topology, me: usize) -> NetConfig {
-    let routes = t.routes();
-    let mut table = [NO_ROUTE; MAX_NODES];
-    for d in 0..t.node_count() {
-        if let Some(p) = routes.next_port(me, d) {
-            table[d] = p.number();
-        }
-    }
-    let pc = t.printer_port();
-    NetConfig {
-        me: me as u32,
-        root: t.root() as u32,
-        nodes: t.node_count() as u32,
-        routes: table,
-        pc_port: if me == t.root() {
-            pc.port.number()
-        } else {
-            NO_ROUTE
-        },
-    }
+    // The host's own route tables, as `ppds run` gives them to the firmware.
+    ppds_host::run::net_configs(t).expect("a topology the firmware takes")[me]
 }
 
 fn render(topo: &Topology, w: u32, h: u32) -> Vec<u32> {

@@ -14,7 +14,7 @@ use ppds_host::pc::encode::{self, EncodeOptions, StartParams};
 use ppds_host::scene::{Scene, Shape};
 use ppds_node::{Worker, WorkerConfig};
 use ppds_protocol::motion::{stored, RandomMotion, MAX_MOVERS};
-use ppds_protocol::{Header, MsgType, NetConfig, MAX_NODES, NO_ROUTE, PC};
+use ppds_protocol::{Header, MsgType, NetConfig, PC};
 use ppds_root::{Root, RootConfig, Tiles};
 use std::collections::VecDeque;
 
@@ -253,25 +253,8 @@ impl Device for Pc {
 }
 
 fn net_config(t: &Topology, me: usize) -> NetConfig {
-    let routes = t.routes();
-    let mut table = [NO_ROUTE; MAX_NODES];
-    for (d, slot) in table.iter_mut().enumerate().take(t.node_count()) {
-        if let Some(p) = routes.next_port(me, d) {
-            *slot = p.number();
-        }
-    }
-    let pc = t.printer_port();
-    NetConfig {
-        me: me as u32,
-        root: t.root() as u32,
-        nodes: t.node_count() as u32,
-        routes: table,
-        pc_port: if me == t.root() {
-            pc.port.number()
-        } else {
-            NO_ROUTE
-        },
-    }
+    // The host's own route tables, as `ppds run` gives them to the firmware.
+    ppds_host::run::net_configs(t).expect("a topology the firmware takes")[me]
 }
 
 /// The PPDS with only the first `workers + 1` nodes.
