@@ -36,6 +36,8 @@
 //! or that no check caught has its tests in the section before the last; they found the
 //! checks the firmware lacked. The checks no message can reach are listed at the end.
 
+mod pc_port;
+
 use c40::{Machine, Scalar, F40};
 use c40_sim::device::{Device, DevicePort, Next};
 use c40_sim::time::NEVER;
@@ -284,28 +286,12 @@ impl Device for Pc {
                     _ => break,
                 }
             }
-            while let Some(&w) = self.out.front() {
-                if !port.write(w) {
-                    break;
-                }
-                self.out.pop_front();
-            }
-            if !self.out.is_empty() {
+            if !pc_port::send(port, &mut self.out) {
                 break;
             }
             self.sent_at = t;
         }
-        while let Some(w) = port.read() {
-            self.inbox.push(w);
-        }
-        while self.inbox.len() >= 4 {
-            let h =
-                Header::from_words([self.inbox[0], self.inbox[1], self.inbox[2], self.inbox[3]]);
-            let len = h.length as usize;
-            if self.inbox.len() < 4 + len {
-                break;
-            }
-            let body: Vec<u32> = self.inbox.drain(..4 + len).skip(4).collect();
+        for (h, body) in pc_port::receive(port, &mut self.inbox) {
             match h.msg_type() {
                 Some(MsgType::Image) if body.len() >= 4 => self.image(&body),
                 Some(MsgType::FrameDone) if body.len() == 2 => {

@@ -4,6 +4,9 @@
 //! with `ppds_protocol::motion` and rendered by the reference renderer.
 #![allow(dead_code)]
 
+#[path = "../pc_port/mod.rs"]
+mod pc_port;
+
 use c40::{Machine, Scalar, F40};
 use c40_sim::device::{Device, DevicePort, Next};
 use c40_sim::topology::{self, Port, RootAt, Topology};
@@ -180,23 +183,8 @@ impl Pc {
 
 impl Device for Pc {
     fn run(&mut self, port: &mut DevicePort<'_>) -> Next {
-        while let Some(&w) = self.out.front() {
-            if !port.write(w) {
-                break;
-            }
-            self.out.pop_front();
-        }
-        while let Some(w) = port.read() {
-            self.inbox.push(w);
-        }
-        while self.inbox.len() >= 4 {
-            let h =
-                Header::from_words([self.inbox[0], self.inbox[1], self.inbox[2], self.inbox[3]]);
-            let len = h.length as usize;
-            if self.inbox.len() < 4 + len {
-                break;
-            }
-            let body: Vec<u32> = self.inbox.drain(..4 + len).skip(4).collect();
+        pc_port::send(port, &mut self.out);
+        for (h, body) in pc_port::receive(port, &mut self.inbox) {
             match h.msg_type() {
                 Some(MsgType::Image) => {
                     let (x0, y0, x1, y1) = (body[0], body[1], body[2], body[3]);
