@@ -526,12 +526,14 @@ fn root_rejects_more_surfaces_than_it_holds() {
 /// refused at its header, before its payload comes.
 #[test]
 fn root_rejects_an_object_longer_than_its_buffer() {
-    let len = ppds_root::MAX_OBJECT_WORDS - 1;
-    let r = run(vec![
-        now(view()),
-        later(raw(0, MsgType::Sphere as u32, len, &[])),
-    ]);
-    r.expect_fault(0, "object message longer than the root's buffer", len);
+    // One word too many, and a length word that the check must not overflow on.
+    for len in [ppds_root::MAX_OBJECT_WORDS - 1, u32::MAX] {
+        let r = run(vec![
+            now(view()),
+            later(raw(0, MsgType::Sphere as u32, len, &[])),
+        ]);
+        r.expect_fault(0, "object message longer than the root's buffer", len);
+    }
 }
 
 /// `RootRx::place`: an IMAGE (which the root relays, `relay_image`) longer than a relay
@@ -1274,6 +1276,13 @@ fn root_rejects_an_image_of_the_wrong_length() {
         r.expect_fault(0, reason, len as u32);
         r.expect_frame_complete();
     }
+    // Corners whose area overflows even 64 bits (2^32 × 2^32): a mismatch, not a panic.
+    let huge = [0, 0, u32::MAX, u32::MAX, 9, 9, 9, 9];
+    let r = run(after_first_frame(
+        1,
+        vec![after(1, msg(0, MsgType::Image, &huge))],
+    ));
+    r.expect_fault(0, "IMAGE length does not match its corners", 8);
 }
 
 /// A run whose PC sends the view and, once the root has sent its own, `bad` to worker
@@ -1460,7 +1469,8 @@ fn sphere_record() -> Vec<u32> {
 fn worker_rejects_a_transfer_of_the_wrong_length_for_its_kind() {
     let mut unknown = sphere_record();
     unknown[0] = 9;
-    for (rec, len) in [(sphere_record(), 7), (unknown, 8)] {
+    // An empty XFER has no kind word at all: no record of no kind has a right length.
+    for (rec, len) in [(sphere_record(), 7), (unknown, 8), (vec![], 0)] {
         let r = run(after_first_frame(
             2,
             vec![after(1, msg(2, MsgType::Transfer, &sized(&rec, len)))],
@@ -1567,6 +1577,12 @@ fn worker_rejects_a_pack_outside_the_image_or_larger_than_a_block() {
             "a PACK block larger than the IMAGE buffer",
             100,
         ),
+        // A corner at u32::MAX: its width, 2^32, must not overflow (the value saturates).
+        (
+            [0, 0, u32::MAX, 0, 0],
+            "a PACK block larger than the IMAGE buffer",
+            u32::MAX,
+        ),
     ] {
         let r = run(after_first_frame(
             1,
@@ -1596,17 +1612,8 @@ fn root_rejects_a_resolution_whose_rows_exceed_a_block() {
     v.extend(start(1));
     let r = run(vec![now(v), after(1, stop())]);
     // Two workers' tiles of 2 500 columns each.
+    // The root itself, before any worker traced the block (not "IMAGE block larger").
     r.expect_fault(0, "an image tile wider than the largest block", 2500);
-    assert!(
-        !matches!(
-            &r.out.result,
-            Err(SimError::Fault {
-                fault: Fault::Firmware { reason, .. },
-                ..
-            }) if reason.starts_with("IMAGE block larger")
-        ),
-        "refused before a worker traced a block larger than its buffer"
-    );
 }
 
 // ---- checks no message can reach ------------------------------------------------------

@@ -465,11 +465,16 @@ fn trace_block<S: Scalar, M: Machine>(
             x0.max(y0),
         );
     }
-    let width = x1 - x0 + 1;
-    let total = match width.checked_mul(y1 - y0 + 1) {
-        Some(t) if t <= MAX_BLOCK => t,
-        _ => m.fault("a PACK block larger than the IMAGE buffer", width),
-    };
+    // In u64: a corner at u32::MAX must not overflow the size meant to refuse it.
+    let (w64, h64) = (u64::from(x1 - x0) + 1, u64::from(y1 - y0) + 1);
+    if w64 * h64 > u64::from(MAX_BLOCK) {
+        m.fault(
+            "a PACK block larger than the IMAGE buffer",
+            w64.min(u64::from(u32::MAX)) as u32,
+        );
+    }
+    let width = w64 as u32;
+    let total = (w64 * h64) as u32;
     // Pixels before `next` are done: a pixel's value depends on the scene only, not on
     // which memories happen to be cached, so a restart resumes where it stopped.
     let mut next = 0u32;
@@ -1295,7 +1300,9 @@ fn handle<S: Scalar, M: Machine>(
                 Some(rec::Kind::Cone) => rec::cone::words(w) as u64,
                 Some(rec::Kind::Patch) => rec::patch::words(w) as u64,
                 Some(rec::Kind::Polygon) => rec::polygon::words(w, count),
-                _ => 0,
+                // No record of an unknown kind (or an empty XFER, whose kind word never
+                // came) has a right length.
+                _ => u64::MAX,
             };
             if words != h.length as u64 {
                 m.fault("XFER record of the wrong length for its kind", h.length);

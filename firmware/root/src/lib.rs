@@ -962,7 +962,8 @@ impl<S, M: Machine> Receiver<M> for RootRx<S> {
     fn place(&self, m: &mut M, _port: u8, h: &Header, _prefix: &[u32]) -> Place {
         match h.msg_type() {
             Some(MsgType::Sphere | MsgType::Cone | MsgType::Polygon | MsgType::Patch) => {
-                if h.length + 1 > MAX_OBJECT_WORDS - 1 {
+                // Written so that a corrupt length cannot overflow the check.
+                if h.length > MAX_OBJECT_WORDS - 2 {
                     m.fault("object message longer than the root's buffer", h.length);
                 }
                 let t = m.read(G_OBJ_TAIL);
@@ -1260,9 +1261,12 @@ fn relay_image<M: Machine>(m: &mut M, net: &NetConfig, mb: &Mailbox, payload: Ad
         (x1.wrapping_sub(x0).wrapping_add(1)).wrapping_mul(y1.wrapping_sub(y0).wrapping_add(1));
     // `docs/protocol.md`, "Workers → root": one pixel word per pixel of the inclusive
     // rectangle, no more, no fewer (in u64: corrupt corners must not wrap into a match).
-    let area =
-        (x1 as u64 + 1).saturating_sub(x0 as u64) * (y1 as u64 + 1).saturating_sub(y0 as u64);
-    if x1 < x0 || y1 < y0 || area + 4 != length as u64 {
+    let area = if x1 < x0 || y1 < y0 {
+        None
+    } else {
+        (u64::from(x1 - x0) + 1).checked_mul(u64::from(y1 - y0) + 1)
+    };
+    if area.and_then(|a| a.checked_add(4)) != Some(length as u64) {
         m.fault("IMAGE length does not match its corners", length);
     }
     let got = m.read(G_PIXELS);
