@@ -34,6 +34,10 @@ fn the_speed_section_measures_every_quantum_against_the_reference() {
     )
     .0;
     assert!(quanta.contains(&planned), "{planned} in {quanta:?}");
+    assert_eq!(
+        s.default_quantum, planned,
+        "the section's default is ppds run's"
+    );
     let r = targets::point(&s, s.reference_quantum).unwrap();
     assert_eq!(r.max_frame_error_pct, 0.0);
     assert!(!r.frame_cycles.is_empty());
