@@ -836,8 +836,22 @@ pub fn check_root_limits<W: Scalar>(scene: &Scene) -> Result<(), RunError> {
     // The root keeps an object message (kind word + payload) in a ring slot whose last
     // word holds the length.
     let max_payload = ppds_root::MAX_OBJECT_WORDS as u64 - 2;
+    // It forwards the object to its workers as an OBJ (kind, id, surface, count,
+    // vertices), which lands whole in a worker's landing buffer
+    // (`ppds_protocol::mailbox::LANDING_PAYLOAD` words).
+    let landing = ppds_protocol::mailbox::LANDING_PAYLOAD as u64;
     for o in &scene.objects {
         if let Shape::Polygon { vertices } = &o.shape {
+            let obj = 4 + 3 * w * vertices.len() as u64;
+            if obj > landing {
+                return Err(RunError::SceneLimit(format!(
+                    "object {} (a polygon of {} vertices) is too large to forward to a worker: its OBJ message has {obj} words and a landing buffer holds {landing}; at most {} vertices with {} scalars",
+                    o.id,
+                    vertices.len(),
+                    (landing - 4) / (3 * w),
+                    W::NAME
+                )));
+            }
             let words = 3 + 3 * w * vertices.len() as u64;
             if words > max_payload {
                 return Err(RunError::SceneLimit(format!(

@@ -470,3 +470,32 @@ fn an_image_whose_tiles_are_wider_than_a_block_is_refused_before_the_run() {
     let tiles = run::partition::<c40::F40>(&scene, &topology);
     run::check_tile_widths(&scene, &tiles).unwrap();
 }
+
+#[test]
+fn a_polygon_too_large_to_forward_to_a_worker_is_refused_before_the_run() {
+    // The root forwards each object as an OBJ (kind, id, surface, count, vertices) that
+    // must land whole in a worker's 43-word landing buffer: 13 vertices with one-word
+    // C40 scalars (4 + 39 words), 6 with f64.
+    let scene = |n: usize| {
+        let mut text = String::from(
+            "v\nfrom 0 0 5\nat 0 0 0\nup 0 1 0\nangle 40\nhither 1\nresolution 32 24\n\
+             b 0 0 0\nl 2 2 5\nf 1 0 0 1 0 0 0 1\n",
+        );
+        text.push_str(&format!("p {n}\n"));
+        for k in 0..n {
+            let a = std::f64::consts::TAU * k as f64 / n as f64;
+            text.push_str(&format!("{:.4} {:.4} 0\n", a.cos(), a.sin()));
+        }
+        ppds_host::nff::parse_str(&text, "poly.nff").unwrap().scene
+    };
+    run::check_root_limits::<c40::F40>(&scene(13)).unwrap();
+    let e = run::check_root_limits::<c40::F40>(&scene(14)).unwrap_err();
+    let RunError::SceneLimit(msg) = &e else {
+        panic!("{e}")
+    };
+    assert!(msg.contains("a polygon of 14 vertices"), "{msg}");
+    assert!(msg.contains("at most 13 vertices"), "{msg}");
+    let e = run::check_root_limits::<f64>(&scene(7)).unwrap_err();
+    assert!(e.to_string().contains("at most 6 vertices"), "{e}");
+    run::check_root_limits::<f64>(&scene(6)).unwrap();
+}
