@@ -99,6 +99,16 @@ pub struct LinkReport {
     pub late_actions: u64,
 }
 
+impl LinkReport {
+    /// The words that crossed the link, in order (the handovers left out).
+    pub fn words(&self) -> impl Iterator<Item = &crate::commport::WordEvent> {
+        self.events.iter().filter_map(|e| match e {
+            LinkEvent::Word(w) => Some(w),
+            LinkEvent::Handover(_) => None,
+        })
+    }
+}
+
 impl std::fmt::Debug for RunOutcome {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("RunOutcome")

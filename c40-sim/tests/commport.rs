@@ -160,15 +160,7 @@ fn an_idle_node_wakes_when_its_input_fifo_fills() {
         net.connect((0, 0), (1, 3), LinkTiming::default()).unwrap();
         let out = net.run();
         out.result.as_ref().unwrap();
-        let last = out.links[0]
-            .events
-            .iter()
-            .filter_map(|e| match e {
-                LinkEvent::Word(w) => Some(w.complete),
-                _ => None,
-            })
-            .max()
-            .unwrap();
+        let last = out.links[0].words().map(|w| w.complete).max().unwrap();
         let mem = &out.nodes[1].core.memory;
         let service = Overhead::InterruptService.cycles();
         assert_eq!(
@@ -378,15 +370,9 @@ mod mixed {
             loose.result.as_ref().unwrap();
             let words = |o: &c40_sim::RunOutcome| {
                 o.links[0]
-                    .events
-                    .iter()
-                    .filter_map(|e| match e {
-                        LinkEvent::Word(w) => Some((w.from, w.value)),
-                        _ => None,
-                    })
-                    .filter(|(from, _)| *from == c40_sim::commport::End::A)
-                    .collect::<Vec<_>>()
-                    .len()
+                    .words()
+                    .filter(|w| w.from == c40_sim::commport::End::A)
+                    .count()
             };
             assert_eq!(
                 words(&exact),

@@ -6,7 +6,7 @@ use c40::periph::commport::{input_fifo, output_fifo};
 use c40::periph::dma::{ctrl, reg, DmaReg};
 use c40::regs::{Die, Iie, Interrupt};
 use c40::Machine;
-use c40_sim::commport::{LinkEvent, LinkTiming};
+use c40_sim::commport::LinkTiming;
 use c40_sim::error::Fault;
 use c40_sim::node::NodeCore;
 use c40_sim::{Network, SimConfig, SimError, SimMachine};
@@ -75,23 +75,8 @@ fn the_app_note_autoinit_over_port_0_fills_ram_block_0() {
     assert!(control & ctrl::TCINT != 0, "{control:#x}");
     assert_eq!(ctrl::get(control, ctrl::STATUS), ctrl::start::HALT_TRANSFER);
     let done = rx.peek(DONE).unwrap() as u64;
-    let last_word = out.links[0]
-        .events
-        .iter()
-        .filter_map(|e| match e {
-            LinkEvent::Word(w) => Some(w.complete),
-            _ => None,
-        })
-        .max()
-        .unwrap();
-    assert_eq!(
-        out.links[0]
-            .events
-            .iter()
-            .filter(|e| matches!(e, LinkEvent::Word(_)))
-            .count(),
-        39
-    );
+    let last_word = out.links[0].words().map(|w| w.complete).max().unwrap();
+    assert_eq!(out.links[0].words().count(), 39);
     assert!(
         done > last_word,
         "DMAINT0 at {done}, after the last word at {last_word}"

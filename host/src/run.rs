@@ -536,25 +536,29 @@ pub const QUANTUM_PIXELS_PER_CYCLE: u64 = 8;
 /// [`c40_sim::EXCHANGE_QUANTUM`] when workers wait on round trips through busy nodes —
 /// page requests, or messages forwarded hop by hop on a network that is not fully
 /// connected (`docs/execution-model.md`, "The default quantum", has the measurements).
-pub fn plan_quantum(topology: &Topology, vm: &VmPlan, pixels: u64) -> (Cycle, &'static str) {
+pub fn plan_quantum(topology: &Topology, vm: &VmPlan, pixels: u64) -> (Cycle, String) {
     if vm.vm == Vm::Pages {
         return (
             c40_sim::EXCHANGE_QUANTUM,
-            "pages: every page is a round trip answered by a busy worker's interrupt routine",
+            "pages: every page is a round trip answered by a busy worker's interrupt routine"
+                .to_string(),
         );
     }
     if !fully_connected(topology) {
         return (
             c40_sim::EXCHANGE_QUANTUM,
-            "messages are forwarded by the interrupt routines of intermediate nodes",
+            "messages are forwarded by the interrupt routines of intermediate nodes".to_string(),
         );
     }
     let q = (pixels / QUANTUM_PIXELS_PER_CYCLE)
         .clamp(c40_sim::EXCHANGE_QUANTUM, c40_sim::DEFAULT_QUANTUM);
     (
         q,
-        "whole memories on a fully connected network: a cycle per 8 image pixels, \
-         500 to 100 000",
+        format!(
+            "whole memories on a fully connected network: a cycle per {QUANTUM_PIXELS_PER_CYCLE} image pixels, {} to {}",
+            c40_sim::EXCHANGE_QUANTUM,
+            c40_sim::DEFAULT_QUANTUM
+        ),
     )
 }
 
@@ -833,12 +837,12 @@ pub fn check_root_limits<W: Scalar>(scene: &Scene) -> Result<(), RunError> {
             ppds_root::MAX_SURFACES
         )));
     }
-    // The root keeps an object message (kind word + payload) in a ring slot whose last
-    // word holds the length.
-    let max_payload = ppds_root::MAX_OBJECT_WORDS as u64 - 2;
-    // It forwards the object to its workers as an OBJ (kind, id, surface, count,
-    // vertices), which lands whole in a worker's landing buffer
-    // (`ppds_protocol::mailbox::LANDING_PAYLOAD` words).
+    // The root keeps a POLY (count, vertices: one word less than the OBJ) in a ring slot
+    // of `MAX_OBJECT_WORDS` words, and forwards it to its workers as an OBJ (kind, id,
+    // surface, count, vertices), which lands whole in a worker's landing buffer
+    // (`ppds_protocol::mailbox::LANDING_PAYLOAD` words). The landing buffer is the
+    // tighter of the two: an OBJ that lands fits the ring.
+    const { assert!(ppds_protocol::mailbox::LANDING_PAYLOAD < ppds_root::MAX_OBJECT_WORDS - 2) };
     let landing = ppds_protocol::mailbox::LANDING_PAYLOAD as u64;
     for o in &scene.objects {
         if let Shape::Polygon { vertices } = &o.shape {
@@ -849,16 +853,6 @@ pub fn check_root_limits<W: Scalar>(scene: &Scene) -> Result<(), RunError> {
                     o.id,
                     vertices.len(),
                     (landing - 4) / (3 * w),
-                    W::NAME
-                )));
-            }
-            let words = 3 + 3 * w * vertices.len() as u64;
-            if words > max_payload {
-                return Err(RunError::SceneLimit(format!(
-                    "object {} (a polygon of {} vertices) is too large for the root's object buffer: at most {} vertices with {} scalars",
-                    o.id,
-                    vertices.len(),
-                    (max_payload - 3) / (3 * w),
                     W::NAME
                 )));
             }
@@ -1592,7 +1586,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
 
     // The network.
     let (quantum, quantum_reason) = match opts.quantum {
-        Some(q) => (q, "--quantum"),
+        Some(q) => (q, "--quantum".to_string()),
         None => plan_quantum(&topology, &vm, u64::from(width) * u64::from(height)),
     };
     if opts.progress {
@@ -1622,7 +1616,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
         scalar: <F::Wire as Scalar>::NAME.to_string(),
         backend: Backend::Timed.name().to_string(),
         quantum,
-        quantum_reason: quantum_reason.to_string(),
+        quantum_reason,
         seed: opts.seed,
         width,
         height,

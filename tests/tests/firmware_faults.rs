@@ -300,16 +300,8 @@ impl Device for Pc {
                 _ => self.other.push(h),
             }
         }
-        let at = if !self.out.is_empty() {
-            t + 1
-        } else {
-            self.ready(t + 1).unwrap_or(NEVER)
-        };
-        Next {
-            at,
-            on_input: true,
-            on_output: !self.out.is_empty(),
-        }
+        // Idle: at the next scripted step's time.
+        pc_port::next(port, &self.out, self.ready(t + 1).unwrap_or(NEVER))
     }
     fn as_any(&mut self) -> &mut dyn std::any::Any {
         self

@@ -225,15 +225,7 @@ impl Device for Pc {
                 other => panic!("the PC got {other:?}"),
             }
         }
-        Next {
-            at: if self.out.is_empty() {
-                c40_sim::time::NEVER
-            } else {
-                port.now() + 1
-            },
-            on_input: true,
-            on_output: !self.out.is_empty(),
-        }
+        pc_port::next(port, &self.out, c40_sim::time::NEVER)
     }
     fn as_any(&mut self) -> &mut dyn std::any::Any {
         self

@@ -3,7 +3,8 @@
 //! payload words). Each test PC keeps its own queue and inbox and decides what to do
 //! with each message.
 
-use c40_sim::device::DevicePort;
+use c40_sim::device::{DevicePort, Next};
+use c40_sim::Cycle;
 use ppds_protocol::Header;
 use std::collections::VecDeque;
 
@@ -36,4 +37,19 @@ pub fn receive(port: &mut DevicePort<'_>, inbox: &mut Vec<u32>) -> Vec<(Header, 
         messages.push((h, body));
     }
     messages
+}
+
+/// When the PC runs next: the next cycle while words wait in `out` (the FIFO had no room
+/// for them), else at `idle_at` (`NEVER`: only when a word comes); always on a word, and on
+/// room while `out` waits.
+pub fn next(port: &DevicePort<'_>, out: &VecDeque<u32>, idle_at: Cycle) -> Next {
+    Next {
+        at: if out.is_empty() {
+            idle_at
+        } else {
+            port.now() + 1
+        },
+        on_input: true,
+        on_output: !out.is_empty(),
+    }
 }
