@@ -191,11 +191,9 @@ struct RunArgs {
     /// The firmware's arithmetic.
     #[arg(long, value_enum, default_value_t = ScalarArg::C40)]
     scalar: ScalarArg,
-    /// The scheduler's quantum in H1 cycles (5, one comm-port word, is the reference)
-    /// [default: chosen per run: with whole memories on a fully connected network such as
-    /// the PPDS a cycle per 8 image pixels, 500 to 100000 (38400 at 640x480); 500 with
-    /// pages or on a network that forwards messages]
-    #[arg(long, value_name = "Q")]
+    // The help text is formatted from the rule's constants (`run::quantum_help`), so
+    // it cannot drift from what `run::plan_quantum` does.
+    #[arg(long, value_name = "Q", help = run::quantum_help())]
     quantum: Option<u64>,
     /// A topology file (TOML, docs/topology.md) instead of --nodes.
     #[arg(long, value_name = "FILE")]

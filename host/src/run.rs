@@ -550,15 +550,34 @@ pub fn plan_quantum(topology: &Topology, vm: &VmPlan, pixels: u64) -> (Cycle, St
             "messages are forwarded by the interrupt routines of intermediate nodes".to_string(),
         );
     }
-    let q = (pixels / QUANTUM_PIXELS_PER_CYCLE)
-        .clamp(c40_sim::EXCHANGE_QUANTUM, c40_sim::DEFAULT_QUANTUM);
     (
-        q,
+        scaled_quantum(pixels),
         format!(
             "whole memories on a fully connected network: a cycle per {QUANTUM_PIXELS_PER_CYCLE} image pixels, {} to {}",
             c40_sim::EXCHANGE_QUANTUM,
             c40_sim::DEFAULT_QUANTUM
         ),
+    )
+}
+
+/// The quantum of an image of `pixels` pixels on a fully connected network with whole
+/// memories: [`QUANTUM_PIXELS_PER_CYCLE`]'s share of the image, within
+/// [`c40_sim::EXCHANGE_QUANTUM`] … [`c40_sim::DEFAULT_QUANTUM`].
+fn scaled_quantum(pixels: u64) -> Cycle {
+    (pixels / QUANTUM_PIXELS_PER_CYCLE).clamp(c40_sim::EXCHANGE_QUANTUM, c40_sim::DEFAULT_QUANTUM)
+}
+
+/// `ppds run --help`'s line for `--quantum`: [`plan_quantum`]'s rule, formatted from its
+/// constants.
+pub fn quantum_help() -> String {
+    let (lo, hi) = (c40_sim::EXCHANGE_QUANTUM, c40_sim::DEFAULT_QUANTUM);
+    let vga = scaled_quantum(640 * 480);
+    format!(
+        "The scheduler's quantum in H1 cycles ({}, one comm-port word, is the reference) \
+         [default: chosen per run: with whole memories on a fully connected network such as \
+         the PPDS a cycle per {QUANTUM_PIXELS_PER_CYCLE} image pixels, {lo} to {hi} ({vga} at \
+         640x480); {lo} with pages or on a network that forwards messages]",
+        c40_sim::WORD_TIME
     )
 }
 
@@ -1924,5 +1943,12 @@ mod quantum_plan_tests {
         assert_eq!(q, c40_sim::EXCHANGE_QUANTUM);
         assert!(why.contains("forwarded"), "{why}");
         const { assert!(c40_sim::EXCHANGE_QUANTUM < c40_sim::DEFAULT_QUANTUM) };
+        // `ppds run --help` states the rule with the PPDS's quantum at 640x480.
+        let help = quantum_help();
+        let vga = plan_quantum(&topology_for_workers(3).unwrap(), &whole, 640 * 480).0;
+        assert!(help.contains(&format!("({vga} at 640x480)")), "{help}");
+        assert!(help.contains(&format!(
+            "a cycle per {QUANTUM_PIXELS_PER_CYCLE} image pixels"
+        )));
     }
 }
