@@ -1476,6 +1476,43 @@ fn worker_rejects_a_transfer_of_the_wrong_length_for_its_kind() {
     }
 }
 
+/// The link layer's own messages are header-only (`ppds_protocol::mailbox::header_in`):
+/// an ACK or HELLO with a length word would leave its payload to be read as the next
+/// header. Sent by the PC to the root (the link layer takes both at their header,
+/// whatever their destination), the PC's first words.
+#[test]
+fn root_rejects_an_ack_or_hello_with_a_payload() {
+    for (kind, reason) in [
+        (MsgType::Ack, "ACK with a payload"),
+        (MsgType::Hello, "HELLO with a payload"),
+    ] {
+        let r = run(vec![now(msg(0, kind, &[7, 7, 7]))]);
+        r.expect_fault(0, reason, 3);
+    }
+}
+
+/// A HELLO names the neighbour on that port (`Mailbox::neighbour`): an id no network can
+/// have is refused with the id.
+#[test]
+fn root_rejects_a_hello_from_an_unknown_node() {
+    let mut h = msg(0, MsgType::Hello, &[]);
+    h[2] = MAX_NODES as u32; // the source word
+    let r = run(vec![now(h)]);
+    r.expect_fault(0, "HELLO from an unknown node", MAX_NODES as u32);
+}
+
+/// An ACK gives back a landing buffer the receiver of the ACK took on its neighbour. The
+/// PC's port is never credited (the root sends the PC nothing that needs a landing
+/// buffer), so every ACK on it returns a buffer that was not taken: one more credit than
+/// there are buffers, which would later let a message arrive with none free. Refused
+/// at once, naming the port (the root's printer port, 3 on the PPDS wiring).
+#[test]
+fn root_rejects_an_ack_for_a_buffer_it_did_not_take() {
+    let r = run(vec![now(msg(0, MsgType::Ack, &[]))]);
+    let pc_port = topology::ppds().printer_port().port.number() as u32;
+    r.expect_fault(0, "ACK for a landing buffer that was not taken", pc_port);
+}
+
 // ---- malformed input that once panicked the firmware, or passed unchecked -------------
 //
 // The dev profile keeps overflow checks on (`Cargo.toml`: "a wrap that the hardware does

@@ -800,14 +800,32 @@ fn header_in<M: Machine, R: Receiver<M>>(
     let h = header(m, rx);
     let q = mb.port(port);
     match h.msg_type() {
+        // Both are header-only: a payload word would be read as the next header. The
+        // checks compare words already read, so a valid message costs no cycle more.
         Some(MsgType::Ack) => {
-            let a = q + CREDIT + stamp::class(h.route);
+            if h.length != 0 {
+                m.fault("ACK with a payload", h.length);
+            }
+            let class = stamp::class(h.route);
+            let a = q + CREDIT + class;
             let c = m.read(a);
+            // An ACK returns a landing buffer this node took on the neighbour: more
+            // credits than the neighbour has buffers would let a message arrive with none
+            // free there (its "credit lost" fault), so catch it here, at its cause.
+            if c >= LANDING[class as usize] {
+                m.fault("ACK for a landing buffer that was not taken", port as u32);
+            }
             m.write(a, c + 1);
             mb.kick(m, port);
             return;
         }
         Some(MsgType::Hello) => {
+            if h.length != 0 {
+                m.fault("HELLO with a payload", h.length);
+            }
+            if h.source as usize >= crate::MAX_NODES {
+                m.fault("HELLO from an unknown node", h.source);
+            }
             m.write(q + NEIGH, h.source);
             return;
         }
