@@ -856,22 +856,22 @@ pub fn check_root_limits<W: Scalar>(scene: &Scene) -> Result<(), RunError> {
             ppds_root::MAX_SURFACES
         )));
     }
-    // The root keeps a POLY (count, vertices: one word less than the OBJ) in a ring slot
-    // of `MAX_OBJECT_WORDS` words, and forwards it to its workers as an OBJ (kind, id,
-    // surface, count, vertices), which lands whole in a worker's landing buffer
-    // (`ppds_protocol::mailbox::LANDING_PAYLOAD` words). The landing buffer is the
-    // tighter of the two: an OBJ that lands fits the ring.
-    const { assert!(ppds_protocol::mailbox::LANDING_PAYLOAD < ppds_root::MAX_OBJECT_WORDS - 2) };
-    let landing = ppds_protocol::mailbox::LANDING_PAYLOAD as u64;
+    // The root keeps an object message from the PC in a ring slot of `MAX_OBJECT_WORDS`
+    // words (the kind, the message, its length: at most `MAX_OBJECT_WORDS - 2` message
+    // words, or it stops with "object message longer than the root's buffer"), and
+    // forwards it to its workers as an OBJ, in OBJP parts when it is longer than a
+    // landing buffer. Only a polygon's message grows: POLY is id, surface, count and
+    // the vertices, 3 + 3nw words.
+    let ring = ppds_root::MAX_OBJECT_WORDS as u64 - 2;
     for o in &scene.objects {
         if let Shape::Polygon { vertices } = &o.shape {
-            let obj = 4 + 3 * w * vertices.len() as u64;
-            if obj > landing {
+            let poly = 3 + 3 * w * vertices.len() as u64;
+            if poly > ring {
                 return Err(RunError::SceneLimit(format!(
-                    "object {} (a polygon of {} vertices) is too large to forward to a worker: its OBJ message has {obj} words and a landing buffer holds {landing}; at most {} vertices with {} scalars",
+                    "object {} (a polygon of {} vertices) is too large for the root: its POLY message has {poly} words and the root's object buffer holds {ring}; at most {} vertices with {} scalars",
                     o.id,
                     vertices.len(),
-                    (landing - 4) / (3 * w),
+                    (ring - 3) / (3 * w),
                     W::NAME
                 )));
             }

@@ -472,10 +472,11 @@ fn an_image_whose_tiles_are_wider_than_a_block_is_refused_before_the_run() {
 }
 
 #[test]
-fn a_polygon_too_large_to_forward_to_a_worker_is_refused_before_the_run() {
-    // The root forwards each object as an OBJ (kind, id, surface, count, vertices) that
-    // must land whole in a worker's 43-word landing buffer: 13 vertices with one-word
-    // C40 scalars (4 + 39 words), 6 with f64.
+fn a_polygon_too_large_for_the_root_is_refused_before_the_run() {
+    // The root keeps each object message from the PC in a 260-word ring slot (kind,
+    // message, length: 258 message words); a POLY is id, surface, count and the
+    // vertices, 3 + 3nw words: 85 vertices with one-word C40 scalars, 42 with f64. (It
+    // forwards a long one to the workers in OBJP parts: `e2e_render.rs` renders one.)
     let scene = |n: usize| {
         let mut text = String::from(
             "v\nfrom 0 0 5\nat 0 0 0\nup 0 1 0\nangle 40\nhither 1\nresolution 32 24\n\
@@ -488,14 +489,15 @@ fn a_polygon_too_large_to_forward_to_a_worker_is_refused_before_the_run() {
         }
         ppds_host::nff::parse_str(&text, "poly.nff").unwrap().scene
     };
-    run::check_root_limits::<c40::F40>(&scene(13)).unwrap();
-    let e = run::check_root_limits::<c40::F40>(&scene(14)).unwrap_err();
+    run::check_root_limits::<c40::F40>(&scene(85)).unwrap();
+    let e = run::check_root_limits::<c40::F40>(&scene(86)).unwrap_err();
     let RunError::SceneLimit(msg) = &e else {
         panic!("{e}")
     };
-    assert!(msg.contains("a polygon of 14 vertices"), "{msg}");
-    assert!(msg.contains("at most 13 vertices"), "{msg}");
-    let e = run::check_root_limits::<f64>(&scene(7)).unwrap_err();
-    assert!(e.to_string().contains("at most 6 vertices"), "{e}");
-    run::check_root_limits::<f64>(&scene(6)).unwrap();
+    assert!(msg.contains("a polygon of 86 vertices"), "{msg}");
+    assert!(msg.contains("261 words"), "{msg}");
+    assert!(msg.contains("at most 85 vertices"), "{msg}");
+    let e = run::check_root_limits::<f64>(&scene(43)).unwrap_err();
+    assert!(e.to_string().contains("at most 42 vertices"), "{e}");
+    run::check_root_limits::<f64>(&scene(42)).unwrap();
 }

@@ -185,3 +185,95 @@ fn thesis_20_full_size_frame_1() {
     );
     assert!(c.psnr >= MIN_PSNR_DB);
 }
+
+/// A star-shaped (concave) polygon of `n` vertices in the plane z = 0, lit by two lights,
+/// with a sphere in front casting a shadow on it, written as an NFF file.
+fn star_scene(n: usize) -> PathBuf {
+    let mut t = String::from(
+        "v\nfrom 0 0 6\nat 0 0 0\nup 0 1 0\nangle 40\nhither 1\nresolution 64 48\n\
+         b 0.1 0.1 0.2\nl 2 3 6\nl -3 1 5\nf 0.8 0.3 0.2 0.7 0.3 20 0 1\n",
+    );
+    t.push_str(&format!("p {n}\n"));
+    for k in 0..n {
+        let a = std::f64::consts::TAU * k as f64 / n as f64;
+        let r = if k % 2 == 0 { 1.8 } else { 1.1 };
+        t.push_str(&format!("{:.5} {:.5} 0\n", r * a.cos(), r * a.sin()));
+    }
+    t.push_str("f 0.2 0.6 0.9 0.6 0.4 30 0 1\ns 0.4 0.3 1.2 0.5\n");
+    let p = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("star-{n}.nff"));
+    std::fs::write(&p, t).unwrap();
+    p
+}
+
+/// An OBJ longer than a landing buffer (43 words: a polygon of more than 13 vertices
+/// with C40 scalars, 6 with f64) goes from the root to its workers in OBJP parts
+/// (`docs/protocol.md`), which each worker puts together. The frame is the same on one
+/// and three workers of the PPDS and on the 3×3 grid of 8 workers (whose messages to
+/// most workers are forwarded by other workers, part by part), and near the reference
+/// renderer.
+#[test]
+fn a_polygon_of_many_vertices_goes_in_parts_and_renders_near_the_reference() {
+    for (n, scalar) in [
+        (60, ScalarKind::C40),
+        (85, ScalarKind::C40),
+        (40, ScalarKind::F64),
+    ] {
+        let path = star_scene(n);
+        let runs: Vec<RunSummary> = [1, 3, 8]
+            .into_iter()
+            .map(|workers| {
+                let opts = RunOptions {
+                    scene: Some(path.clone()),
+                    workers: Some(workers),
+                    frames: Some(1),
+                    scalar,
+                    keep_frames: true,
+                    ..RunOptions::default()
+                };
+                run::run(&opts).unwrap_or_else(|e| panic!("{n} vertices, {workers} workers: {e}"))
+            })
+            .collect();
+        // The parts went: ceil(OBJ words / OBJ_PART_WORDS) to each worker holding it.
+        let w = if scalar == ScalarKind::F64 { 2 } else { 1 };
+        let parts = (4 + 3 * w * n as u64).div_ceil(ppds_protocol::OBJ_PART_WORDS as u64);
+        for (s, workers) in runs.iter().zip([1u64, 3, 8]) {
+            let objp: u64 = s.report.frames[0]
+                .messages
+                .iter()
+                .filter(|m| m.kind == "OBJP")
+                .map(|m| m.messages)
+                .sum();
+            assert!(
+                objp >= parts && objp <= parts * workers * 4,
+                "{n} vertices, {workers} workers: {objp} OBJP messages, {parts} parts an OBJ"
+            );
+        }
+        let frames: Vec<&Image> = runs.iter().map(|s| &s.frames[0].image).collect();
+        assert_eq!(frames[0], frames[1], "{n} vertices: 1 and 3 workers differ");
+        assert_eq!(
+            frames[0], frames[2],
+            "{n} vertices: the PPDS and the grid differ"
+        );
+        let scene = ppds_host::nff::read_file(&path).unwrap().scene;
+        let reference = reference::render(&scene, W, H, &reference::Options::default());
+        let c = frames[0].compare(&reference).unwrap();
+        // The polygon is really there: the star's pixels (lit, or in the sphere's
+        // shadow) against a scene with the sphere alone.
+        let mut alone = scene.clone();
+        alone
+            .objects
+            .retain(|o| !matches!(o.shape, ppds_host::scene::Shape::Polygon { .. }));
+        let without = reference::render(&alone, W, H, &reference::Options::default());
+        let star = frames[0].compare(&without).unwrap().differing;
+        // (Measured: 614 of the 3072 pixels for 60 vertices.)
+        assert!(
+            star > c.pixels / 10,
+            "{n} vertices: the star covers {star} pixels"
+        );
+        eprintln!(
+            "star polygon of {n} vertices ({scalar:?}): {star} pixels of the star; PSNR {:.2} dB, {} of {} pixels differ, max {}",
+            c.psnr, c.differing, c.pixels, c.max_diff
+        );
+        assert!(c.psnr >= MIN_PSNR_DB, "{n} vertices: PSNR {:.2} dB", c.psnr);
+    }
+}

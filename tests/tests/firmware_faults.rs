@@ -765,6 +765,83 @@ fn root_rejects_a_polygon_whose_length_does_not_match_its_vertex_count() {
     r.expect_fault(0, "POLY length does not match its vertex count", 2);
 }
 
+/// An OBJP (a piece of an OBJ longer than a landing buffer, `object_part`): offset, the
+/// OBJ's length `total`, then `n` of its words (zeros: these tests stop before the whole
+/// is taken).
+fn objp(off: u32, total: u32, n: u32) -> Vec<u32> {
+    let mut p = vec![off, total];
+    p.resize(2 + n as usize, 0);
+    msg(2, MsgType::ObjectPart, &p)
+}
+
+/// `object_part`: the parts of an OBJ come in order along the root's route, each naming
+/// the same whole, and none past its end. A first part that does not start at 0, a second
+/// that names another length or does not follow on, and one that runs past the end are
+/// each refused with the offset.
+#[test]
+fn worker_rejects_obj_parts_out_of_order_or_past_the_end() {
+    let full = ppds_protocol::OBJ_PART_WORDS;
+    let cases: [(Vec<Step>, &str, u32); 4] = [
+        (vec![later(objp(5, 100, full))], "OBJP out of order", 5),
+        (
+            vec![later(objp(0, 100, full)), later(objp(full, 101, full))],
+            "OBJP out of order",
+            full,
+        ),
+        (
+            vec![later(objp(0, 100, full)), later(objp(full + 1, 100, full))],
+            "OBJP out of order",
+            full + 1,
+        ),
+        (
+            vec![later(objp(0, 50, full)), later(objp(full, 50, full))],
+            "OBJP past its object's end",
+            full,
+        ),
+    ];
+    for (steps, reason, value) in cases {
+        let mut all = vec![now(view())];
+        all.extend(steps);
+        run(all).expect_fault(2, reason, value);
+    }
+}
+
+/// `object_part`: a part holds 1 to `OBJ_PART_WORDS` words (a longer one cannot arrive:
+/// it would not fit a landing buffer, which the link layer refuses first, see the end of
+/// the file); the whole is longer than one
+/// part (else the root sends an OBJ) and fits the stage (the worker's first IMAGE buffer,
+/// `layout::OBJ_STAGE_WORDS`).
+#[test]
+fn worker_rejects_obj_parts_of_the_wrong_length_or_size() {
+    let full = ppds_protocol::OBJ_PART_WORDS;
+    let stage = ppds_node::layout::OBJ_STAGE_WORDS;
+    let cases = [
+        (objp(0, 100, 0), "OBJP of the wrong length", 2),
+        (
+            objp(0, full, full),
+            "OBJP of an object that fits one OBJ",
+            full,
+        ),
+        (
+            objp(0, stage + 1, full),
+            "OBJP of an object longer than the stage",
+            stage + 1,
+        ),
+    ];
+    for (m, reason, value) in cases {
+        run(vec![now(view()), later(m)]).expect_fault(2, reason, value);
+    }
+}
+
+/// `object_part`: the stage is the first IMAGE buffer once the worker traces, so a part
+/// after LOBJ (the end of the scene) is refused.
+#[test]
+fn worker_rejects_an_obj_part_after_the_scene() {
+    let r = run(after_first_frame(2, vec![after(1, objp(0, 100, 10))]));
+    r.expect_fault(2, "OBJP after LOBJ", 12);
+    r.expect_frame_complete();
+}
+
 /// `receive_object`: the same polygon as an OBJ to a worker (kind word first, as the root
 /// forwards it) is refused by the worker too.
 #[test]
@@ -1660,6 +1737,10 @@ fn root_rejects_a_resolution_whose_rows_exceed_a_block() {
 //   has a route.
 // * worker, main loop: "no route to the root" — the route table is the configuration's,
 //   not a message's.
+// * worker, `object_part`: "OBJP of the wrong length" for a part longer than
+//   `OBJ_PART_WORDS` — its message would not fit a landing buffer, which the link layer
+//   of the root (forwarding, `root_rejects_a_message_to_forward_longer_than_a_landing_buffer`)
+//   or of the worker refuses first.
 // Reachable only in states a script cannot time (not covered): "malformed PAGE (words)"
 // (a PAGE of the right owner while a search of the receiver waits for one); the cache
 // and page-budget checks ("the cache cannot hold the remote memories one pixel needs",

@@ -148,6 +148,14 @@ pub(crate) const IMAGE: Pool = Pool {
     count: 2,
     size: 1 + 4 + 4 + MAX_BLOCK,
 };
+/// Where the parts of an OBJ too long for one landing buffer (`OBJP`) are put together:
+/// the OBJ's length, the words in so far, then the OBJ. It overlays the first IMAGE
+/// buffer past its done word, which nothing uses before the worker's main loop traces its
+/// first block, and that waits for LOBJ, after which no OBJP is taken.
+pub(crate) const OBJ_STAGE: Addr = IMAGE.base + 1;
+/// Words of an OBJ the stage holds.
+pub const OBJ_STAGE_WORDS: u32 = IMAGE.size - 1 - 2;
+
 /// MOVEDATA entries one frame may bring (moved objects this worker holds): id and the
 /// centre (room for 2-word scalars).
 pub const MAX_MOVED: u32 = 256;

@@ -1112,6 +1112,7 @@ fn handle<S: Scalar, M: Machine>(
             }
         }
         Some(MsgType::Object) => receive_object::<S, M>(m, &mut c, h.length),
+        Some(MsgType::ObjectPart) => object_part::<S, M>(m, &mut c, h.length),
         Some(MsgType::LastObject) => {
             // "Root → workers", LOBJ: flags, frames, ε (s), and (the root's `run`, which
             // always sends them) the scene's bounds (min v3, max v3) and the nets'
@@ -1408,6 +1409,56 @@ fn open_scene<S: Scalar, M: Machine>(m: &mut M) -> Option<Scene> {
 /// The length is checked before each part is read (`docs/protocol.md`, "Root → workers",
 /// OBJ: the kind, then the PC's payload of "Start-up: PC → root"): kind, id and surface
 /// first, then the shape's data, whose size the kind fixes (a polygon's, its count).
+/// An OBJP (`docs/protocol.md`): offset, the OBJ's length, then up to
+/// `OBJ_PART_WORDS` of the OBJ's words. The parts come in order along the root's route
+/// (one route, one buffer class); they are put together at [`layout::OBJ_STAGE`] and the
+/// whole is taken as an OBJ once its last word is in.
+fn object_part<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32) {
+    if m.read(G_FLAGS) & FLAG_LOBJ != 0 {
+        // The stage is an IMAGE buffer from then on.
+        m.fault("OBJP after LOBJ", len);
+    }
+    if len < 3 || len - 2 > ppds_protocol::OBJ_PART_WORDS {
+        m.fault("OBJP of the wrong length", len);
+    }
+    let off = port.word(m);
+    let total = port.word(m);
+    let n = len - 2;
+    // Stage words: the OBJ's length and the words in so far (both 0 between objects).
+    let (want, got) = if off == 0 {
+        (total, 0)
+    } else {
+        (m.read(OBJ_STAGE), m.read(OBJ_STAGE + 1))
+    };
+    if off != got || total != want {
+        m.fault("OBJP out of order", off);
+    }
+    // An object in parts is longer than one part (else it would be an OBJ) and fits the
+    // stage; written so that corrupt words cannot overflow the checks.
+    if total <= ppds_protocol::OBJ_PART_WORDS {
+        m.fault("OBJP of an object that fits one OBJ", total);
+    }
+    if total > layout::OBJ_STAGE_WORDS {
+        m.fault("OBJP of an object longer than the stage", total);
+    }
+    if n > total - off {
+        m.fault("OBJP past its object's end", off);
+    }
+    for i in 0..n {
+        m.charge(Overhead::LoopIteration);
+        let v = port.word(m);
+        m.write(OBJ_STAGE + 2 + off + i, v);
+    }
+    if off + n < total {
+        m.write(OBJ_STAGE, total);
+        m.write(OBJ_STAGE + 1, off + n);
+        return;
+    }
+    m.write(OBJ_STAGE, 0);
+    m.write(OBJ_STAGE + 1, 0);
+    receive_object::<S, M>(m, &mut Cursor::new(OBJ_STAGE + 2), total);
+}
+
 fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32) {
     use ppds_raytrace::{store_cone, store_patch, store_polygon, store_sphere};
     let w = S::WORDS as u32;

@@ -33,5 +33,5 @@ pub mod pool;
 pub mod port;
 pub mod tiles;
 
-pub use message::{Header, MsgType, HEADER_WORDS, PC};
+pub use message::{Header, MsgType, HEADER_WORDS, OBJ_PART_WORDS, PC};
 pub use net::{NetConfig, MAX_NODES, NO_ROUTE};

@@ -9,6 +9,12 @@ pub const HEADER_WORDS: usize = 4;
 /// PC are routed to the root, which relays them over the printer port (thesis §4.6).
 pub const PC: u32 = 0x00FF_FFFF;
 
+/// Words of an `OBJ` an `OBJP` carries at most: what a landing buffer holds
+/// ([`crate::mailbox::LANDING_PAYLOAD`]) less the part's offset and length words. An OBJ
+/// longer than a landing buffer goes as parts, because every node on its way, and the
+/// worker itself, takes a message into a landing buffer first.
+pub const OBJ_PART_WORDS: u32 = crate::mailbox::LANDING_PAYLOAD - 2;
+
 /// A message header (thesis §4.4.1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Header {
@@ -181,6 +187,10 @@ message_types! {
     MoveData = 0x208, "MOVEDATA";
     /// Root → node: no more work this frame.
     Wait = 0x209, "WAIT";
+    /// Root → node: a piece of an `OBJ` too long for one landing buffer (a polygon of
+    /// many vertices): offset, the OBJ's length, then up to [`OBJ_PART_WORDS`] of its
+    /// words. The node puts the pieces together and takes the whole as an OBJ.
+    ObjectPart = 0x20A, "OBJP";
 
     // ---- nodes → root ----
     /// Node → root: ready (`GO`).

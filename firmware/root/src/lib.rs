@@ -591,10 +591,36 @@ fn forward_object<S: Scalar, M: Machine>(
     }
     for worker in net.workers() {
         m.charge(Overhead::LoopIteration);
-        if mask & (1u128 << worker) != 0 {
+        if mask & (1u128 << worker) == 0 {
+            continue;
+        }
+        if len <= ppds_protocol::mailbox::LANDING_PAYLOAD {
             SMALL.send(m, net, mb, worker, MsgType::Object, len, |m, i| {
                 m.read(slot + i)
             });
+            continue;
+        }
+        // Longer than a landing buffer (a polygon of many vertices): in parts, each
+        // with its offset and the OBJ's length (`docs/protocol.md`, OBJP). They follow
+        // one route in order, and the worker takes the whole as an OBJ.
+        let mut off = 0;
+        while off < len {
+            m.charge(Overhead::LoopIteration);
+            let n = (len - off).min(ppds_protocol::OBJ_PART_WORDS);
+            SMALL.send(
+                m,
+                net,
+                mb,
+                worker,
+                MsgType::ObjectPart,
+                2 + n,
+                |m, i| match i {
+                    0 => off,
+                    1 => len,
+                    _ => m.read(slot + off + i - 2),
+                },
+            );
+            off += n;
         }
     }
 }
