@@ -1709,14 +1709,13 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
             interrupt: n.stats().interrupt,
         })
         .collect();
-    if let Some(e) = &written.error {
-        pc_results.warnings.push(format!("writing frames: {e}"));
-    }
-    if let Some(e) = trace_error {
-        pc_results.warnings.push(e);
-    }
     let frames_kept = std::mem::take(&mut pc_results.frames);
-    let error = outcome.result.as_ref().err().map(|e| e.to_string());
+    let error = outcome
+        .result
+        .as_ref()
+        .err()
+        .map(|e| e.to_string())
+        .or_else(|| output_error(&written, trace_error));
     let (reserved_root, reserved_worker) = firmware.reserved_words();
     let sink_ref = sink.borrow();
     let rep = Report::build(ReportInputs {
@@ -1739,6 +1738,19 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
         written,
         scene_warnings,
     )
+}
+
+/// A run whose emulation ended cleanly fails all the same when its output could not be
+/// written (a full disk, a frame file that cannot be replaced, a trace that cannot be
+/// written): the error names the files. `None` when everything was written.
+fn output_error(written: &Written, trace: Option<String>) -> Option<String> {
+    let parts: Vec<String> = written
+        .error()
+        .map(|e| format!("writing frames: {e}"))
+        .into_iter()
+        .chain(trace)
+        .collect();
+    (!parts.is_empty()).then(|| format!("its output could not be written: {}", parts.join("; ")))
 }
 
 /// The host's figures a run knows when it ends (the peak RSS is read last, by
@@ -1827,9 +1839,6 @@ fn run_functional<F: Firmware>(
     }
     let written = s.writer.map(FrameWriter::finish).unwrap_or_default();
     let wall_seconds = s.wall.elapsed().as_secs_f64();
-    if let Some(e) = &written.error {
-        pc_results.warnings.push(format!("writing frames: {e}"));
-    }
     let finished = outcome.result.is_ok();
     let nodes = vec![
         NodeEnd {
@@ -1839,7 +1848,12 @@ fn run_functional<F: Firmware>(
         s.topology.node_count()
     ];
     let frames_kept = std::mem::take(&mut pc_results.frames);
-    let error = outcome.result.as_ref().err().map(|e| e.to_string());
+    let error = outcome
+        .result
+        .as_ref()
+        .err()
+        .map(|e| e.to_string())
+        .or_else(|| output_error(&written, None));
     let (reserved_root, reserved_worker) = firmware.reserved_words();
     let sink = ReportSink::new();
     let mut rep = Report::build(ReportInputs {

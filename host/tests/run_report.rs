@@ -315,6 +315,45 @@ fn a_failing_run_keeps_the_frames_it_finished() {
     let _ = std::fs::remove_file(&json);
 }
 
+/// A run whose emulation ends cleanly but whose output cannot all be written (here a
+/// directory where frame 2 goes; a full disk fails every frame the same way) is a failed
+/// run: the error names the frame and its file, the report says not ok, and the frames
+/// that could be written are (the writer goes on after a frame it cannot write).
+#[test]
+fn a_run_whose_frames_cannot_be_written_fails_and_names_them() {
+    let out = tmp("unwritable");
+    let json = out.with_extension("json");
+    std::fs::create_dir_all(out.join("frame-0002.png")).unwrap();
+    let mut o = opts(Some(out.clone()));
+    o.frames = Some(3);
+    o.json = Some(json.clone());
+    let e = run::run_with(&o, &Fake { fail_after: None }).unwrap_err();
+    let RunError::Failed(s) = &e else {
+        panic!("{e}")
+    };
+    assert_eq!(
+        s.report.outcome.frames_completed, 3,
+        "the emulation finished"
+    );
+    assert!(!s.report.outcome.ok);
+    let msg = e.to_string();
+    assert!(
+        msg.contains("its output could not be written: writing frames: frame 2: ")
+            && msg.contains("frame-0002.png"),
+        "{msg}"
+    );
+    assert_eq!(
+        s.written.paths,
+        vec![out.join("frame-0001.png"), out.join("frame-0003.png")]
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["outcome"]["ok"], false);
+    assert!(v["outcome"]["error"].as_str().unwrap().contains("frame 2"));
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_file(&json);
+}
+
 #[test]
 fn bad_options_are_errors_before_anything_runs() {
     let f = Fake { fail_after: None };

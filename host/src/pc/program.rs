@@ -459,8 +459,22 @@ impl PcSide for PcProgram {
 pub struct Written {
     /// The PNG files, in frame order.
     pub paths: Vec<PathBuf>,
-    /// The error that stopped the writer, if one did.
-    pub error: Option<String>,
+    /// The frames that could not be written, each with its file and why, in frame order
+    /// (the writer goes on with the next frame: a full disk fails them all, one file that
+    /// cannot be replaced only its own frame).
+    pub errors: Vec<String>,
+}
+
+impl Written {
+    /// The frames that could not be written, as one line: the first error and how many
+    /// more; `None` when every frame was written.
+    pub fn error(&self) -> Option<String> {
+        let first = self.errors.first()?;
+        Some(match self.errors.len() {
+            1 => first.clone(),
+            n => format!("{first} (and {} more frames)", n - 1),
+        })
+    }
 }
 
 /// A thread that encodes frames as PNG files `frame-0001.png`, `frame-0002.png`, … in a
@@ -498,8 +512,10 @@ impl FrameWriter {
                     match f.image.write_png(&path) {
                         Ok(()) => w.paths.push(path),
                         Err(e) => {
-                            w.error = Some(format!("frame {}: {e}", f.index));
-                            break;
+                            w.errors.push(format!("frame {}: {e}", f.index));
+                            // A file cut short (a full disk) is no frame: do not leave it
+                            // to be taken for one. Best effort: it may not exist at all.
+                            let _ = std::fs::remove_file(&path);
                         }
                     }
                 }
@@ -525,7 +541,7 @@ impl FrameWriter {
             Some(Ok(w)) => w,
             Some(Err(_)) => Written {
                 paths: Vec::new(),
-                error: Some("the frame writer thread panicked".into()),
+                errors: vec!["the frame writer thread panicked".into()],
             },
             None => Written::default(),
         }
@@ -715,10 +731,43 @@ mod tests {
         feed(&mut p, &msg(MsgType::FrameDone, &[0, 1]), &mut t);
         let _ = p.take_results();
         let written = w.finish();
-        assert_eq!(written.error, None);
+        assert_eq!(written.error(), None);
         assert_eq!(written.paths, vec![dir.join("frame-0001.png")]);
         let img = Image::read_png(&written.paths[0]).unwrap();
         assert_eq!(img.grey(0, 0), Some(200));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_writer_goes_on_after_a_frame_it_cannot_write() {
+        let dir = std::env::temp_dir().join(format!("ppds-writer-bad-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        // A directory where frame 1 goes: no PNG can be written there (even by root).
+        std::fs::create_dir_all(dir.join("frame-0001.png")).unwrap();
+        let w = FrameWriter::spawn(&dir).unwrap();
+        let mut p = PcProgram::new(
+            PcConfig {
+                frames: 2,
+                keep_frames: false,
+                ..cfg()
+            },
+            vec![],
+            w.sender(),
+        );
+        let mut t = 0;
+        for frame in 1..=2 {
+            feed(&mut p, &msg(MsgType::Image, &[0, 0, 0, 0, 200]), &mut t);
+            feed(&mut p, &msg(MsgType::FrameDone, &[frame - 1, 1]), &mut t);
+        }
+        let _ = p.take_results();
+        let written = w.finish();
+        assert_eq!(written.paths, vec![dir.join("frame-0002.png")]);
+        assert_eq!(written.errors.len(), 1, "{:?}", written.errors);
+        let e = written.error().unwrap();
+        assert!(
+            e.starts_with("frame 1: ") && e.contains("frame-0001.png"),
+            "{e}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
