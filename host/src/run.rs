@@ -1294,6 +1294,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary, RunError> {
 /// # Errors
 /// See [`RunError`].
 pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, RunError> {
+    check_paths(opts)?;
     if !opts.check_against_full {
         return run_once(opts, firmware);
     }
@@ -1391,6 +1392,45 @@ fn motion_of(opts: &RunOptions, scene: &Scene) -> Result<(Motion, u32), RunError
         }
     };
     Ok((m, movers))
+}
+
+/// The files a run writes must not be one another, nor a file it reads: `--json s.nff`
+/// would overwrite the scene, `--json x --trace x` lose one of the two. Paths are
+/// compared as the file system resolves them (a file that does not exist yet by its
+/// absolute path), so `./a` and `a` are the same file.
+fn check_paths(opts: &RunOptions) -> Result<(), RunError> {
+    fn resolved(p: &Path) -> PathBuf {
+        std::fs::canonicalize(p)
+            .or_else(|_| std::path::absolute(p))
+            .unwrap_or_else(|_| p.to_path_buf())
+    }
+    let inputs = [
+        ("the scene", &opts.scene),
+        ("the topology", &opts.topology),
+        ("the motion script", &opts.motion),
+    ];
+    let outputs = [("--json", &opts.json), ("--trace", &opts.trace)];
+    for (i, (name, path)) in outputs.iter().enumerate() {
+        let Some(path) = path else { continue };
+        let r = resolved(path);
+        for (input, other) in &inputs {
+            if other.as_deref().is_some_and(|o| resolved(o) == r) {
+                return Err(RunError::Options(format!(
+                    "{name} {} is {input} file: the run would overwrite its own input",
+                    path.display()
+                )));
+            }
+        }
+        for (other_name, other) in &outputs[i + 1..] {
+            if other.as_deref().is_some_and(|o| resolved(o) == r) {
+                return Err(RunError::Options(format!(
+                    "{name} and {other_name} name the same file, {}: one would overwrite the other",
+                    path.display()
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// One run of `opts` (no comparison run).

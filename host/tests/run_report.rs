@@ -358,6 +358,35 @@ fn a_run_whose_frames_cannot_be_written_fails_and_names_them() {
 fn bad_options_are_errors_before_anything_runs() {
     let f = Fake { fail_after: None };
     let e = |o: RunOptions| run::run_with(&o, &f).unwrap_err().to_string();
+    // An output that is an input, or two outputs that are one file (found by a black-box
+    // test: `--json mine.nff` overwrote the scene, `--json x --trace x` lost the trace).
+    let scene = tmp("paths").with_extension("nff");
+    std::fs::write(&scene, "keep me").unwrap();
+    let msg = e(RunOptions {
+        scene: Some(scene.clone()),
+        json: Some(
+            scene
+                .parent()
+                .unwrap()
+                .join(".")
+                .join(scene.file_name().unwrap()),
+        ),
+        ..opts(None)
+    });
+    assert!(msg.contains("is the scene file"), "{msg}");
+    assert_eq!(std::fs::read_to_string(&scene).unwrap(), "keep me");
+    let same = tmp("paths-out");
+    let msg = e(RunOptions {
+        json: Some(same.clone()),
+        trace: Some(same.clone()),
+        ..opts(None)
+    });
+    assert!(
+        msg.contains("--json and --trace name the same file"),
+        "{msg}"
+    );
+    assert!(!same.exists());
+    let _ = std::fs::remove_file(&scene);
     assert!(e(RunOptions {
         size: Some((0, 4)),
         ..opts(None)
