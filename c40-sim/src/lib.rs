@@ -35,6 +35,7 @@ pub mod commport;
 pub mod device;
 pub mod error;
 pub mod functional;
+pub mod input;
 pub mod interconnect;
 pub mod memory;
 pub mod meter;

@@ -42,6 +42,9 @@ use std::fmt;
 use std::path::Path;
 use toml::Spanned;
 
+/// The longest topology file read: far more than any network of `MAX_NODES` nodes needs.
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
+
 /// Comm ports per node.
 pub const PORTS: usize = 6;
 
@@ -1087,13 +1090,15 @@ impl Topology {
         Ok(Topology::from_valid(spec))
     }
 
-    /// Reads a topology from a TOML file.
+    /// Reads a topology from a TOML file (at most [`MAX_FILE_BYTES`]).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Topology, TopologyError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| TopologyError::Io {
-            file: file.clone(),
-            message: e.to_string(),
+        let text = crate::input::read_bounded_text(path, MAX_FILE_BYTES).map_err(|e| {
+            TopologyError::Io {
+                file: file.clone(),
+                message: e.to_string(),
+            }
         })?;
         Topology::from_toml_str(&text, &file)
     }

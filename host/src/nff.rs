@@ -201,11 +201,17 @@ impl fmt::Display for NffError {
 
 impl std::error::Error for NffError {}
 
-/// Reads an NFF file from disk; messages name the path as given.
+/// The longest scene file read: 256 MiB (the SPD's largest sphereflakes are tens of
+/// megabytes); a longer one, or a path such as `/dev/zero`, is an error, not a read until
+/// memory runs out.
+pub const MAX_FILE_BYTES: u64 = 256 << 20;
+
+/// Reads an NFF file from disk (at most [`MAX_FILE_BYTES`]); messages name the path as
+/// given.
 pub fn read_file(path: impl AsRef<Path>) -> Result<Parsed, NffError> {
     let path = path.as_ref();
     let name = path.display().to_string();
-    match std::fs::read(path) {
+    match c40_sim::input::read_bounded(path, MAX_FILE_BYTES) {
         Ok(bytes) => parse_bytes(&bytes, &name),
         Err(e) => Err(NffError {
             file: name,

@@ -129,15 +129,18 @@ fn err(file: &str, line: usize, what: impl Into<String>) -> MotionError {
     }
 }
 
+/// The longest motion script read.
+pub const MAX_FILE_BYTES: u64 = 256 << 20;
+
 impl MotionScript {
-    /// Reads a script.
+    /// Reads a script (at most [`MAX_FILE_BYTES`]).
     ///
     /// # Errors
     /// The file cannot be read, or a line is malformed (see [`MotionScript::parse_str`]).
     pub fn read_file(path: impl AsRef<Path>) -> Result<MotionScript, MotionError> {
         let p = path.as_ref();
         let name = p.display().to_string();
-        let text = std::fs::read_to_string(p)
+        let text = c40_sim::input::read_bounded_text(p, MAX_FILE_BYTES)
             .map_err(|e| err(&name, 0, format!("cannot read the motion script: {e}")))?;
         MotionScript::parse_str(&text, &name)
     }
