@@ -863,6 +863,8 @@ pub fn check_root_limits<W: Scalar>(scene: &Scene) -> Result<(), RunError> {
     // landing buffer. Only a polygon's message grows: POLY is id, surface, count and
     // the vertices, 3 + 3nw words.
     let ring = ppds_root::MAX_OBJECT_WORDS as u64 - 2;
+    // The largest OBJ (kind and the ring's message) must fit a worker's OBJP stage.
+    const { assert!(ppds_root::MAX_OBJECT_WORDS - 1 <= ppds_node::layout::OBJ_STAGE_WORDS) };
     for o in &scene.objects {
         if let Shape::Polygon { vertices } = &o.shape {
             let poly = 3 + 3 * w * vertices.len() as u64;

@@ -233,21 +233,29 @@ fn a_polygon_of_many_vertices_goes_in_parts_and_renders_near_the_reference() {
                 run::run(&opts).unwrap_or_else(|e| panic!("{n} vertices, {workers} workers: {e}"))
             })
             .collect();
-        // The parts went: ceil(OBJ words / OBJ_PART_WORDS) to each worker holding it.
+        // The parts went: ceil(OBJ words / OBJ_PART_WORDS) to each worker (the star
+        // spans every worker's space), each once on the PPDS, where the root reaches every
+        // worker in one hop; on the grid each part also crosses the workers between.
         let w = if scalar == ScalarKind::F64 { 2 } else { 1 };
         let parts = (4 + 3 * w * n as u64).div_ceil(ppds_protocol::OBJ_PART_WORDS as u64);
-        for (s, workers) in runs.iter().zip([1u64, 3, 8]) {
-            let objp: u64 = s.report.frames[0]
-                .messages
-                .iter()
-                .filter(|m| m.kind == "OBJP")
-                .map(|m| m.messages)
-                .sum();
-            assert!(
-                objp >= parts && objp <= parts * workers * 4,
-                "{n} vertices, {workers} workers: {objp} OBJP messages, {parts} parts an OBJ"
-            );
-        }
+        let objp: Vec<u64> = runs
+            .iter()
+            .map(|s| {
+                s.report.frames[0]
+                    .messages
+                    .iter()
+                    .filter(|m| m.kind == "OBJP")
+                    .map(|m| m.messages)
+                    .sum()
+            })
+            .collect();
+        assert_eq!(objp[0], parts, "{n} vertices, 1 worker");
+        assert_eq!(objp[1], 3 * parts, "{n} vertices, 3 workers");
+        assert!(
+            objp[2] > 8 * parts && objp[2] % parts == 0,
+            "{n} vertices, the grid: {} OBJP messages, {parts} parts an object",
+            objp[2]
+        );
         let frames: Vec<&Image> = runs.iter().map(|s| &s.frames[0].image).collect();
         assert_eq!(frames[0], frames[1], "{n} vertices: 1 and 3 workers differ");
         assert_eq!(

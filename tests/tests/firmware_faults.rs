@@ -806,6 +806,30 @@ fn worker_rejects_obj_parts_out_of_order_or_past_the_end() {
     }
 }
 
+/// `object_part`: an object's parts end before the next object's first, and before LOBJ
+/// (the root sends every part of an object before anything else on that route): an object
+/// left half in is refused, naming the new object's length or the words in so far, not
+/// dropped silently. The first part of a 44-word object (one more than a landing buffer)
+/// is taken.
+#[test]
+fn worker_rejects_an_object_left_half_in_parts() {
+    let full = ppds_protocol::OBJ_PART_WORDS;
+    let r = run(vec![
+        now(view()),
+        later(objp(0, 100, full)),
+        later(objp(0, 44, full)),
+    ]);
+    r.expect_fault(
+        2,
+        "OBJP begins an object while another is still in parts",
+        44,
+    );
+    let mut rest = spheres();
+    rest.extend(start(1));
+    let r = run(vec![now(view()), later(objp(0, 44, full)), later(rest)]);
+    r.expect_fault(2, "LOBJ while an object is still in parts", full);
+}
+
 /// `object_part`: a part holds 1 to `OBJ_PART_WORDS` words (a longer one cannot arrive:
 /// it would not fit a landing buffer, which the link layer refuses first, see the end of
 /// the file); the whole is longer than one
@@ -815,12 +839,14 @@ fn worker_rejects_obj_parts_out_of_order_or_past_the_end() {
 fn worker_rejects_obj_parts_of_the_wrong_length_or_size() {
     let full = ppds_protocol::OBJ_PART_WORDS;
     let stage = ppds_node::layout::OBJ_STAGE_WORDS;
+    let landing = ppds_protocol::mailbox::LANDING_PAYLOAD;
     let cases = [
         (objp(0, 100, 0), "OBJP of the wrong length", 2),
+        // The root sends an OBJ of up to a landing buffer's words whole.
         (
-            objp(0, full, full),
+            objp(0, landing, full),
             "OBJP of an object that fits one OBJ",
-            full,
+            landing,
         ),
         (
             objp(0, stage + 1, full),
@@ -1585,9 +1611,15 @@ fn root_rejects_a_hello_from_an_unknown_node() {
 /// at once, naming the port (the root's printer port, 3 on the PPDS wiring).
 #[test]
 fn root_rejects_an_ack_for_a_buffer_it_did_not_take() {
-    let r = run(vec![now(msg(0, MsgType::Ack, &[]))]);
     let pc_port = topology::ppds().printer_port().port.number() as u32;
-    r.expect_fault(0, "ACK for a landing buffer that was not taken", pc_port);
+    // Both buffer classes (2 landing buffers of class 0, 1 of class 1): the class is the
+    // stamp's bit 3, which the PC's raw header can set.
+    for class in 0..2 {
+        let mut ack = msg(0, MsgType::Ack, &[]);
+        ack[1] |= ppds_protocol::message::stamp::new(0, class, 0) << 16;
+        let r = run(vec![now(ack)]);
+        r.expect_fault(0, "ACK for a landing buffer that was not taken", pc_port);
+    }
 }
 
 // ---- malformed input that once panicked the firmware, or passed unchecked -------------

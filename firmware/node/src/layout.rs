@@ -117,6 +117,8 @@ pub(crate) const REQ_PAGE_OFFSET: u32 = 2;
 pub(crate) const FLAG_VIEW: u32 = 1;
 pub(crate) const FLAG_LOBJ: u32 = 2;
 pub(crate) const FLAG_STOP: u32 = 4;
+/// An OBJ is being put together from OBJP parts at [`OBJ_STAGE`].
+pub(crate) const FLAG_OBJP: u32 = 8;
 /// The node's configuration, for the interrupt routines.
 pub(crate) const CFG: Addr = G + G_WORDS;
 const CFG_WORDS: u32 = NetConfig::WORDS;
@@ -149,7 +151,7 @@ pub(crate) const IMAGE: Pool = Pool {
     size: 1 + 4 + 4 + MAX_BLOCK,
 };
 /// Where the parts of an OBJ too long for one landing buffer (`OBJP`) are put together:
-/// the OBJ's length, the words in so far, then the OBJ. It overlays the first IMAGE
+/// the OBJ's length, the words in so far, then the OBJ (valid while `FLAG_OBJP` is set). It overlays the first IMAGE
 /// buffer past its done word, which nothing uses before the worker's main loop traces its
 /// first block, and that waits for LOBJ, after which no OBJP is taken.
 pub(crate) const OBJ_STAGE: Addr = IMAGE.base + 1;

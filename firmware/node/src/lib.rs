@@ -1137,6 +1137,11 @@ fn handle<S: Scalar, M: Machine>(
             let t = read_scalar::<S, M>(m, &mut c);
             m.store(G_THRESHOLD, t);
             let f = m.read(G_FLAGS);
+            if f & FLAG_OBJP != 0 {
+                // The root sends LOBJ after every object's last part, on the same route.
+                let got = m.read(OBJ_STAGE + 1);
+                m.fault("LOBJ while an object is still in parts", got);
+            }
             m.write(G_FLAGS, f | FLAG_LOBJ);
         }
         Some(MsgType::Bv) => {
@@ -1403,18 +1408,14 @@ fn open_scene<S: Scalar, M: Machine>(m: &mut M) -> Option<Scene> {
     }
 }
 
-/// OBJ: kind, id, surface, the shape's data → a record in the permanent arena, its address
-/// on the list.
-///
-/// The length is checked before each part is read (`docs/protocol.md`, "Root → workers",
-/// OBJ: the kind, then the PC's payload of "Start-up: PC → root"): kind, id and surface
-/// first, then the shape's data, whose size the kind fixes (a polygon's, its count).
 /// An OBJP (`docs/protocol.md`): offset, the OBJ's length, then up to
 /// `OBJ_PART_WORDS` of the OBJ's words. The parts come in order along the root's route
-/// (one route, one buffer class); they are put together at [`layout::OBJ_STAGE`] and the
-/// whole is taken as an OBJ once its last word is in.
+/// (one route, one buffer class); they are put together at [`layout::OBJ_STAGE`] while
+/// `FLAG_OBJP` is set, and the whole is taken as an OBJ once its last word is in. LOBJ
+/// finds the flag clear, or the scene lost an object (`handle`).
 fn object_part<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32) {
-    if m.read(G_FLAGS) & FLAG_LOBJ != 0 {
+    let flags = m.read(G_FLAGS);
+    if flags & FLAG_LOBJ != 0 {
         // The stage is an IMAGE buffer from then on.
         m.fault("OBJP after LOBJ", len);
     }
@@ -1424,18 +1425,28 @@ fn object_part<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32) {
     let off = port.word(m);
     let total = port.word(m);
     let n = len - 2;
-    // Stage words: the OBJ's length and the words in so far (both 0 between objects).
+    let assembling = flags & FLAG_OBJP != 0;
+    if off == 0 && assembling {
+        m.fault(
+            "OBJP begins an object while another is still in parts",
+            total,
+        );
+    }
+    // The stage's words: the OBJ's length and the words in so far.
     let (want, got) = if off == 0 {
         (total, 0)
-    } else {
+    } else if assembling {
         (m.read(OBJ_STAGE), m.read(OBJ_STAGE + 1))
+    } else {
+        m.fault("OBJP out of order", off);
     };
     if off != got || total != want {
         m.fault("OBJP out of order", off);
     }
-    // An object in parts is longer than one part (else it would be an OBJ) and fits the
-    // stage; written so that corrupt words cannot overflow the checks.
-    if total <= ppds_protocol::OBJ_PART_WORDS {
+    // An object in parts is one the root could not send as an OBJ (longer than a landing
+    // buffer) and fits the stage; written so that corrupt words cannot overflow the
+    // checks.
+    if total <= ppds_protocol::mailbox::LANDING_PAYLOAD {
         m.fault("OBJP of an object that fits one OBJ", total);
     }
     if total > layout::OBJ_STAGE_WORDS {
@@ -1452,13 +1463,21 @@ fn object_part<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32) {
     if off + n < total {
         m.write(OBJ_STAGE, total);
         m.write(OBJ_STAGE + 1, off + n);
+        if off == 0 {
+            m.write(G_FLAGS, flags | FLAG_OBJP);
+        }
         return;
     }
-    m.write(OBJ_STAGE, 0);
-    m.write(OBJ_STAGE + 1, 0);
+    m.write(G_FLAGS, flags & !FLAG_OBJP);
     receive_object::<S, M>(m, &mut Cursor::new(OBJ_STAGE + 2), total);
 }
 
+/// OBJ: kind, id, surface, the shape's data → a record in the permanent arena, its address
+/// on the list.
+///
+/// The length is checked before each part is read (`docs/protocol.md`, "Root → workers",
+/// OBJ: the kind, then the PC's payload of "Start-up: PC → root"): kind, id and surface
+/// first, then the shape's data, whose size the kind fixes (a polygon's, its count).
 fn receive_object<S: Scalar, M: Machine>(m: &mut M, port: &mut Cursor, len: u32) {
     use ppds_raytrace::{store_cone, store_patch, store_polygon, store_sphere};
     let w = S::WORDS as u32;
