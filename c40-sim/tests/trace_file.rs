@@ -619,6 +619,55 @@ fn corrupt_records_name_their_offset() {
     assert!(read(&m).unwrap_err().contains("header checksum mismatch"));
 }
 
+/// `bytes` with the u32 at `at` (in the header body) set to `v` and the header's CRC
+/// fixed, so that only the new value can be objected to.
+fn with_header_u32(bytes: &[u8], at: usize, v: u32) -> Vec<u8> {
+    let mut m = bytes.to_vec();
+    m[at..at + 4].copy_from_slice(&v.to_le_bytes());
+    let h = u32::from_le_bytes(m[12..16].try_into().unwrap()) as usize;
+    let crc = file::crc32(&m[..16 + h]);
+    m[16 + h..20 + h].copy_from_slice(&crc.to_le_bytes());
+    m
+}
+
+#[test]
+fn implausible_counts_are_refused_before_anything_is_allocated() {
+    let b = encoded(&header(), &all_kinds());
+    // The node count (body offset 8, file offset 24), with a valid header checksum.
+    for n in [u32::MAX, 50_000_000, file::MAX_NODES as u32 + 1] {
+        let e = read(&with_header_u32(&b, 24, n)).unwrap_err();
+        assert_eq!(
+            e,
+            format!(
+                "t.trace: byte 24: corrupt: node count N = {n} is beyond the limit of 4096 (the most nodes the emulator runs)"
+            )
+        );
+    }
+    // At the limit the count is accepted (the records still name nodes 0–2).
+    let (h, ev) = read(&with_header_u32(&b, 24, file::MAX_NODES as u32)).unwrap();
+    assert_eq!((h.nodes, ev.len()), (file::MAX_NODES, all_kinds().len()));
+    // Links and config entries that do fit in the header, but beyond what a run has.
+    let many_links = TraceHeader {
+        nodes: 1,
+        links: vec![[Attach::Node { node: 0, port: 0 }, Attach::Absent]; file::MAX_LINKS + 1],
+        ..TraceHeader::default()
+    };
+    let e = read(&encoded(&many_links, &[])).unwrap_err();
+    assert_eq!(
+        e,
+        "t.trace: byte 28: corrupt: link count L = 24577 is beyond the limit of 24576 (one per comm port of 4096 nodes)"
+    );
+    let many_configs = TraceHeader {
+        config: vec![(String::new(), String::new()); file::MAX_CONFIG_ENTRIES + 1],
+        ..TraceHeader::default()
+    };
+    let e = read(&encoded(&many_configs, &[])).unwrap_err();
+    assert_eq!(
+        e,
+        "t.trace: byte 32: corrupt: config count C = 65537 is beyond the limit of 65536"
+    );
+}
+
 // ---- never a panic ---------------------------------------------------------------------------
 
 fn arb_event() -> impl Strategy<Value = TraceEvent> {

@@ -395,7 +395,10 @@ fn the_vcd_models_only_the_chosen_ports() {
     let e = tvcd::write_vcd(&mut reader(), &o, Vec::new()).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "the window ends (cycle 10) before it starts (cycle 50)"
+        format!(
+            "{}: the window ends (cycle 10) before it starts (cycle 50)",
+            trace_path().display()
+        )
     );
 }
 
@@ -597,6 +600,121 @@ fn the_message_list_and_its_filters() {
             .starts_with("unknown message type \"PAKC\": use a code (0x206) or one of "),
         "{e}"
     );
+}
+
+#[test]
+fn selections_outside_the_trace_are_errors_naming_the_valid_range() {
+    let file = trace_path().display().to_string();
+    let list_err = |o: list::ListOptions| {
+        list::write_list(&mut reader(), &o, Vec::new())
+            .unwrap_err()
+            .to_string()
+    };
+    let vcd_err = |o: tvcd::VcdOptions| {
+        tvcd::write_vcd(&mut reader(), &o, Vec::new())
+            .unwrap_err()
+            .to_string()
+    };
+    assert_eq!(
+        list_err(list::ListOptions {
+            nodes: Some(vec![1, 99]),
+            ..Default::default()
+        }),
+        format!("{file}: --node 99: no such node (the trace has nodes 0 to 2)")
+    );
+    assert_eq!(
+        list_err(list::ListOptions {
+            nodes: Some(vec![]),
+            ..Default::default()
+        }),
+        format!("{file}: --node: no nodes given (the trace has nodes 0 to 2)")
+    );
+    assert_eq!(
+        list_err(list::ListOptions {
+            ports: Some(vec![]),
+            ..Default::default()
+        }),
+        format!("{file}: no ports given (ports are 0 to 5)")
+    );
+    // The same window `trace vcd` rejects.
+    assert_eq!(
+        list_err(list::ListOptions {
+            from: 125_000,
+            to: Some(25_000),
+            ..Default::default()
+        }),
+        format!("{file}: the window ends (cycle 25000) before it starts (cycle 125000)")
+    );
+    assert_eq!(
+        vcd_err(tvcd::VcdOptions {
+            nodes: Some(vec![9]),
+            ..Default::default()
+        }),
+        format!("{file}: --nodes 9: no such node (the trace has nodes 0 to 2)")
+    );
+    assert_eq!(
+        vcd_err(tvcd::VcdOptions {
+            nodes: Some(vec![]),
+            ..Default::default()
+        }),
+        format!("{file}: --nodes: no nodes given (the trace has nodes 0 to 2)")
+    );
+    // A window the signal-level model cannot date names the file too.
+    let e = vcd_err(tvcd::VcdOptions {
+        from: tvcd::MAX_CYCLE + 1,
+        to: Some(tvcd::MAX_CYCLE + 2),
+        ..Default::default()
+    });
+    assert!(
+        e.starts_with(&format!("{file}: cycle ")) && e.contains("is beyond"),
+        "{e}"
+    );
+    // In range, both still work.
+    assert!(list_text(&list::ListOptions {
+        nodes: Some(vec![2]),
+        from: 0,
+        to: Some(0),
+        ..Default::default()
+    })
+    .ends_with("0 messages\n"));
+}
+
+/// A reader that goes away after `n` bytes, as `head` does.
+struct Pipe(usize);
+
+impl std::io::Write for Pipe {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        if self.0 == 0 {
+            return Err(std::io::ErrorKind::BrokenPipe.into());
+        }
+        let n = b.len().min(self.0);
+        self.0 -= n;
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_reader_that_goes_away_is_told_from_a_failing_output() {
+    let e = list::write_list(&mut reader(), &list::ListOptions::default(), Pipe(100)).unwrap_err();
+    assert!(e.is_broken_pipe(), "{e}");
+    let e = tvcd::write_vcd(&mut reader(), &tvcd::VcdOptions::default(), Pipe(100)).unwrap_err();
+    assert!(e.is_broken_pipe(), "{e}");
+    let e = summary::write_summary(&mut reader(), Pipe(10)).unwrap_err();
+    assert!(e.is_broken_pipe(), "{e}");
+    // Other errors are errors.
+    let e = list::write_list(
+        &mut reader(),
+        &list::ListOptions {
+            nodes: Some(vec![7]),
+            ..Default::default()
+        },
+        Vec::new(),
+    )
+    .unwrap_err();
+    assert!(!e.is_broken_pipe());
 }
 
 // ---- bad files ------------------------------------------------------------------------------

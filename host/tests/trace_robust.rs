@@ -223,13 +223,15 @@ fn printer_bytes_draw_strobe_busy_and_data() {
             end: 351,
         },
     ];
-    let mut bytes = Vec::new();
-    write_trace(&mut bytes, &header(), &events).unwrap();
-    let mut r = TraceReader::from_bytes(&bytes, "printer.trace").unwrap();
-    let o = vcd::VcdOptions {
-        ports: Some(vec![]),
-        ..Default::default()
+    // No links: the printer port alone (an empty selection of ports is an error).
+    let h = TraceHeader {
+        links: Vec::new(),
+        ..header()
     };
+    let mut bytes = Vec::new();
+    write_trace(&mut bytes, &h, &events).unwrap();
+    let mut r = TraceReader::from_bytes(&bytes, "printer.trace").unwrap();
+    let o = vcd::VcdOptions::default();
     let mut out = Vec::new();
     let s = vcd::write_vcd(&mut r, &o, &mut out).unwrap();
     assert_eq!((s.links.len(), s.printer_bytes), (0, 2));

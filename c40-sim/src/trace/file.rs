@@ -61,6 +61,20 @@ pub const PREFIX_BYTES: usize = 16;
 /// to start with the magic).
 pub const MAX_HEADER_BYTES: u32 = 64 << 20;
 
+/// The most nodes a header may declare: the emulator's own limit on a network's size,
+/// [`crate::topology::MAX_NODES`] (ppds itself runs at most
+/// `ppds_protocol::MAX_NODES` = 128). A larger count is refused before anything is
+/// allocated for it: every consumer keeps a table per node.
+pub const MAX_NODES: usize = crate::topology::MAX_NODES;
+
+/// The most links a header may declare: one per comm port of the largest network
+/// ([`MAX_NODES`] × 6; every link of a network has a node's port at one end at least,
+/// and a port belongs to one link). Consumers keep a table per link.
+pub const MAX_LINKS: usize = MAX_NODES * crate::topology::PORTS;
+
+/// The most config entries a header may declare (a run writes about ten).
+pub const MAX_CONFIG_ENTRIES: usize = 1 << 16;
+
 /// Record kinds (byte 0 of a record).
 pub mod kind {
     /// [`TraceEvent::LinkAction`](crate::trace::TraceEvent::LinkAction).
@@ -857,11 +871,39 @@ fn decode_body(body: &[u8], file: &str) -> Result<TraceHeader, TraceError> {
         file,
     };
     let seed = c.u64("the seed")?;
+    let at_nodes = c.at();
     let nodes = c.u32("the node count")? as usize;
     let at_links = c.at();
     let links = c.u32("the link count")? as usize;
     let at_config = c.at();
     let configs = c.u32("the config count")? as usize;
+    // Every count that sizes a consumer's tables is bounded by what the emulator can
+    // produce, before anything is allocated for it.
+    if nodes > MAX_NODES {
+        return Err(TraceError::corrupt(
+            file,
+            at_nodes,
+            format!(
+                "node count N = {nodes} is beyond the limit of {MAX_NODES} (the most nodes the emulator runs)"
+            ),
+        ));
+    }
+    if links > MAX_LINKS {
+        return Err(TraceError::corrupt(
+            file,
+            at_links,
+            format!(
+                "link count L = {links} is beyond the limit of {MAX_LINKS} (one per comm port of {MAX_NODES} nodes)"
+            ),
+        ));
+    }
+    if configs > MAX_CONFIG_ENTRIES {
+        return Err(TraceError::corrupt(
+            file,
+            at_config,
+            format!("config count C = {configs} is beyond the limit of {MAX_CONFIG_ENTRIES}"),
+        ));
+    }
     // Each entry takes at least 8 bytes, each link 16: a count beyond the body is corrupt
     // (checked before allocating anything for it).
     if configs > body.len() / 8 {

@@ -79,6 +79,14 @@ pub fn messages<R: Read + Seek>(
     opts: &ListOptions,
 ) -> Result<Vec<Message>, ExportError> {
     let header = reader.header().clone();
+    super::check_selection(
+        reader.name(),
+        header.nodes,
+        "--node",
+        opts.nodes.as_deref(),
+        opts.ports.as_deref(),
+    )?;
+    super::check_window(reader.name(), opts.from, opts.to)?;
     let codes = opts.types.as_deref().map(type_codes).transpose()?;
     let to = opts.to.unwrap_or(Cycle::MAX);
     let end_matches = |a: &Attach| match *a {

@@ -43,6 +43,15 @@ pub enum ExportError {
     Options(String),
 }
 
+impl ExportError {
+    /// Whether writing the output failed because its reader went away (`ppds trace list
+    /// … | head`): the command then ends normally, with no message — the reader has all
+    /// it wanted.
+    pub fn is_broken_pipe(&self) -> bool {
+        matches!(self, ExportError::Io(e) if e.kind() == std::io::ErrorKind::BrokenPipe)
+    }
+}
+
 /// Nanoseconds per H1 cycle.
 pub const NS_PER_CYCLE: u64 = c40_sim::time::NS_PER_CYCLE;
 
@@ -129,6 +138,66 @@ pub fn parse_list(s: &str) -> Result<Vec<usize>, String> {
     out.sort_unstable();
     out.dedup();
     Ok(out)
+}
+
+/// Checks a selection of nodes (`--nodes`/`--node`, `what`) and port numbers against the
+/// trace in `file` with `nodes` nodes: an empty list, or a node the trace does not have,
+/// is an error naming the valid range (a selection that silently matches nothing looks
+/// like a run without traffic).
+///
+/// # Errors
+/// [`ExportError::Options`] saying what is wrong.
+pub fn check_selection(
+    file: &str,
+    nodes: usize,
+    what: &str,
+    chosen_nodes: Option<&[usize]>,
+    chosen_ports: Option<&[u8]>,
+) -> Result<(), ExportError> {
+    let range = match nodes {
+        0 => "the trace has no nodes".to_string(),
+        1 => "the trace has node 0 only".to_string(),
+        n => format!("the trace has nodes 0 to {}", n - 1),
+    };
+    if let Some(ns) = chosen_nodes {
+        if ns.is_empty() {
+            return Err(ExportError::Options(format!(
+                "{file}: {what}: no nodes given ({range})"
+            )));
+        }
+        if let Some(&bad) = ns.iter().find(|&&n| n >= nodes) {
+            return Err(ExportError::Options(format!(
+                "{file}: {what} {bad}: no such node ({range})"
+            )));
+        }
+    }
+    if let Some(ps) = chosen_ports {
+        if ps.is_empty() {
+            return Err(ExportError::Options(format!(
+                "{file}: no ports given (ports are 0 to 5)"
+            )));
+        }
+        if let Some(&bad) = ps.iter().find(|&&p| p > 5) {
+            return Err(ExportError::Options(format!(
+                "{file}: port {bad}: ports are 0 to 5"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Checks a `--from`/`--to` window given on the command line: it may not end before it
+/// starts (`trace list` and `trace vcd` say so alike).
+///
+/// # Errors
+/// [`ExportError::Options`] naming both cycles.
+pub fn check_window(file: &str, from: Cycle, to: Option<Cycle>) -> Result<(), ExportError> {
+    match to {
+        Some(to) if to < from => Err(ExportError::Options(format!(
+            "{file}: the window ends (cycle {to}) before it starts (cycle {from})"
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// The short name of a link end: `n2.p4` for node 2's port 4, `dev0` for a device,

@@ -50,8 +50,12 @@ pub const MAX_TIMING_CYCLES: Cycle = 1 << 16;
 /// 64 bits with room to spare).
 pub const MAX_CYCLE: Cycle = 1 << 56;
 
-/// Cycles replayed between two takes of the model's edges (bounds memory on long replays).
+/// Cycles replayed between two takes of the model's events when counting them.
 const CHUNK_CYCLES: Cycle = 1 << 16;
+
+/// Cycles all the links are re-run over before the changes up to there are written: the
+/// VCD export holds one such stretch of changes, however long the window.
+const STREAM_CYCLES: Cycle = 1 << 12;
 
 /// What to put into the VCD.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -121,6 +125,27 @@ pub struct VcdStats {
 /// An unreadable trace, a window that ends before it starts or is too long to model, a
 /// link whose recorded timing the model cannot run, or a failing `out`.
 pub fn write_vcd<R: Read + Seek, W: Write>(
+    reader: &mut TraceReader<R>,
+    opts: &VcdOptions,
+    out: W,
+) -> Result<VcdStats, ExportError> {
+    let name = reader.name().to_string();
+    super::check_selection(
+        &name,
+        reader.header().nodes,
+        "--nodes",
+        opts.nodes.as_deref(),
+        opts.ports.as_deref(),
+    )?;
+    super::check_window(&name, opts.from, opts.to)?;
+    // What the window or the recorded timing makes impossible names the file.
+    write_vcd_of(reader, opts, out).map_err(|e| match e {
+        ExportError::Options(what) => ExportError::Options(format!("{name}: {what}")),
+        e => e,
+    })
+}
+
+fn write_vcd_of<R: Read + Seek, W: Write>(
     reader: &mut TraceReader<R>,
     opts: &VcdOptions,
     out: W,
@@ -254,8 +279,10 @@ pub fn write_vcd<R: Read + Seek, W: Write>(
         data: sheet.var(8, Val::Unknown),
     });
 
-    // Re-run each link and collect its changes.
+    // Re-run each link once for its counts: the VCD's comments, which come before its
+    // changes, give them.
     let from_ns = from.saturating_mul(NS_PER_CYCLE);
+    let end_ns = to.saturating_add(1).saturating_mul(NS_PER_CYCLE);
     let mut stats = VcdStats {
         from,
         to,
@@ -263,28 +290,17 @@ pub fn write_vcd<R: Read + Seek, W: Write>(
         printer_bytes: 0,
     };
     for (i, m) in models.iter().enumerate() {
-        let st = replay(&mut sheet, m, &folds[i], timings[i], &header, to)?;
-        stats.links.push(st);
+        stats
+            .links
+            .push(rerun_counts(m, &folds[i], timings[i], &header, to)?);
     }
-    if let Some(p) = &printer_vars {
+    if printer_vars.is_some() {
         printer.retain(|&(start, _, _, _)| start <= to);
         printer.sort_unstable();
         stats.printer_bytes = printer.len() as u64;
-        for &(start, end, to_board, byte) in &printer {
-            let s = start.saturating_mul(NS_PER_CYCLE);
-            let e = end.saturating_mul(NS_PER_CYCLE).max(s.saturating_add(20));
-            let pulse = ((e - s) / 2).clamp(10, 1000);
-            sheet.change(s, p.data, Val::Num(byte as u32));
-            sheet.change(s, p.to_board, Val::Bit(to_board as u8));
-            sheet.change(s, p.strobe, Val::Bit(1));
-            sheet.change(s, p.busy, Val::Bit(1));
-            sheet.change(s.saturating_add(pulse), p.strobe, Val::Bit(0));
-            sheet.change(e, p.busy, Val::Bit(0));
-        }
     }
 
     // Write.
-    let end_ns = to.saturating_add(1).saturating_mul(NS_PER_CYCLE);
     let mut w = vcd::Writer::new(out);
     w.version(concat!("ppds trace vcd ", env!("CARGO_PKG_VERSION")))?;
     w.comment(&format!(
@@ -311,12 +327,70 @@ pub fn write_vcd<R: Read + Seek, W: Write>(
     w.timescale(1, TimescaleUnit::NS)?;
     let defined = define_scopes(&mut w, &header, &models, &printer_vars, &sheet)?;
     w.enddefinitions()?;
-    let written = sheet.write(&mut w, &defined, from_ns, end_ns)?;
+
+    // Re-run every link again, all together a stretch of cycles at a time, writing the
+    // changes up to each stretch's end as they come: memory holds one stretch's changes.
+    let mut stream = Stream::new(&sheet, defined, from_ns, end_ns);
+    let mut runs: Vec<Replay<'_>> = models
+        .iter()
+        .enumerate()
+        .map(|(i, m)| Replay::new(m, &folds[i], timings[i], &header, true))
+        .collect();
+    for (r, m) in runs.iter().zip(&models) {
+        r.initial(m, &header, &mut stream);
+    }
+    let mut printed = 0;
+    let mut next = runs.iter().map(|r| r.start).filter(|&s| s <= to).min();
+    while let Some(t) = next {
+        let stop = to.min(t.saturating_add(STREAM_CYCLES - 1));
+        for (r, m) in runs.iter_mut().zip(&models) {
+            if r.start <= stop {
+                r.stream_through(m, stop, to, &mut stream);
+            }
+        }
+        let limit = stop.saturating_add(1).saturating_mul(NS_PER_CYCLE);
+        if let Some(p) = &printer_vars {
+            printed = printer_changes(&printer, printed, limit, p, &mut stream);
+        }
+        stream.flush(&mut w, limit)?;
+        next = (stop < to).then_some(stop + 1);
+    }
+    if let Some(p) = &printer_vars {
+        printer_changes(&printer, printed, u64::MAX, p, &mut stream);
+    }
+    let written = stream.finish(&mut w)?;
     for (s, n) in stats.links.iter_mut().zip(written.per_link(&models)) {
         s.edges = n;
     }
     w.flush()?;
     Ok(stats)
+}
+
+/// Adds the changes of the printer-port bytes from `at` on that start before `limit_ns`
+/// (strobe, busy, direction and data); returns the first byte not added.
+fn printer_changes(
+    printer: &[(Cycle, Cycle, bool, u8)],
+    mut at: usize,
+    limit_ns: u64,
+    p: &PrinterVars,
+    stream: &mut Stream,
+) -> usize {
+    while let Some(&(start, end, to_board, byte)) = printer.get(at) {
+        let s = start.saturating_mul(NS_PER_CYCLE);
+        if s >= limit_ns {
+            break;
+        }
+        let e = end.saturating_mul(NS_PER_CYCLE).max(s.saturating_add(20));
+        let pulse = ((e - s) / 2).clamp(10, 1000);
+        stream.change(s, p.data, Val::Num(byte as u32));
+        stream.change(s, p.to_board, Val::Bit(to_board as u8));
+        stream.change(s, p.strobe, Val::Bit(1));
+        stream.change(s, p.busy, Val::Bit(1));
+        stream.change(s.saturating_add(pulse), p.strobe, Val::Bit(0));
+        stream.change(e, p.busy, Val::Bit(0));
+        at += 1;
+    }
+    at
 }
 
 // ---- pass 1: the quiet cycle ------------------------------------------------------------
@@ -563,15 +637,174 @@ struct PrinterVars {
     data: usize,
 }
 
-fn replay(
-    sheet: &mut Sheet,
+/// One link's signal-level re-run from its fold's start cycle: the model, fed the
+/// recorded actions a stretch at a time.
+struct Replay<'f> {
+    link: SignalLink,
+    fold: &'f Fold,
+    start: Cycle,
+    /// The next action of each end to submit.
+    next_action: [usize; 2],
+    /// Words in each end's [input, output] FIFO, as drawn so far.
+    level: [[i64; 2]; 2],
+}
+
+impl<'f> Replay<'f> {
+    fn new(
+        m: &LinkVars,
+        f: &'f Fold,
+        timing: LinkTiming,
+        header: &TraceHeader,
+        edges: bool,
+    ) -> Replay<'f> {
+        let ends = header.links[m.link];
+        let start = f.start;
+        let link = if start == 0 {
+            let mut l = SignalLink::new(timing, edges);
+            for e in [End::A, End::B] {
+                if ends[e.index()] == Attach::Absent {
+                    l.set_absent(e);
+                }
+            }
+            l
+        } else {
+            let q = [End::A, End::B].map(|e| QuietEnd {
+                output: f.out[e.index()].iter().copied().collect(),
+                input: f.inp[e.index()].iter().copied().collect(),
+                input_halted: f.halts[e.index()].0,
+                output_halted: f.halts[e.index()].1,
+                absent: ends[e.index()] == Attach::Absent,
+            });
+            SignalLink::resume(timing, edges, start, f.owner(), q, f.creq_since(&ends))
+        };
+        let level = [End::A, End::B]
+            .map(|e| [f.inp[e.index()].len() as i64, f.out[e.index()].len() as i64]);
+        Replay {
+            link,
+            fold: f,
+            start,
+            next_action: [0; 2],
+            level,
+        }
+    }
+
+    /// The state at the start: lines, levels, token.
+    fn initial(&self, m: &LinkVars, header: &TraceHeader, stream: &mut Stream) {
+        let f = self.fold;
+        let ends = header.links[m.link];
+        let at = self.start.saturating_mul(NS_PER_CYCLE);
+        let creq = f.creq_since(&ends).is_some() as u8;
+        stream.change(at, m.lines[0], Val::Bit(creq));
+        for v in &m.lines[1..4] {
+            stream.change(at, *v, Val::Bit(0));
+        }
+        stream.change(
+            at,
+            m.lines[4],
+            f.last_word.map_or(Val::Unknown, |(_, w)| Val::Num(w >> 24)),
+        );
+        let owner = f.owner();
+        for e in [End::A, End::B] {
+            if let Some(v) = &m.ends[e.index()] {
+                let l = self.level[e.index()];
+                stream.change(at, v.token, Val::Bit((owner == e) as u8));
+                stream.change(at, v.in_level, Val::level(l[0]));
+                stream.change(at, v.out_level, Val::level(l[1]));
+            }
+        }
+    }
+
+    /// Submits the actions at cycles up to `stop` (and `run_to`), each through
+    /// `on_action`, steps the model through `stop` and returns its new events.
+    fn step(
+        &mut self,
+        stop: Cycle,
+        run_to: Cycle,
+        mut on_action: impl FnMut(Cycle, End, Action),
+    ) -> Vec<LinkEvent> {
+        for e in [End::A, End::B] {
+            let actions = &self.fold.actions[e.index()];
+            let next = &mut self.next_action[e.index()];
+            while let Some(&(c, a)) = actions.get(*next) {
+                if c > stop || c > run_to {
+                    break;
+                }
+                on_action(c, e, a);
+                self.link.submit(e, c, a);
+                *next += 1;
+            }
+        }
+        self.link.process_through(stop);
+        self.link.take_events()
+    }
+
+    /// Steps through `stop`, adding the line, level and token changes to `stream`.
+    fn stream_through(&mut self, m: &LinkVars, stop: Cycle, run_to: Cycle, stream: &mut Stream) {
+        // Level changes from the actions (at their cycle, before the link reacts), then
+        // from the words.
+        let mut level_changes: Vec<(Cycle, u8, End, usize, i64)> = Vec::new();
+        let events = self.step(stop, run_to, |c, e, a| match a {
+            Action::Write(_) => level_changes.push((c, 0, e, 1, 1)),
+            Action::Read => level_changes.push((c, 0, e, 0, -1)),
+            Action::Halt { .. } => {}
+        });
+        for Edge {
+            tick, line, value, ..
+        } in self.link.take_edges()
+        {
+            let v = match line {
+                Line::Creq => (m.lines[0], Val::Bit(value)),
+                Line::Cack => (m.lines[1], Val::Bit(value)),
+                Line::Cstrb => (m.lines[2], Val::Bit(value)),
+                Line::Crdy => (m.lines[3], Val::Bit(value)),
+                Line::Data => (m.lines[4], Val::Num(value as u32)),
+            };
+            stream.change(tick.saturating_mul(NS_PER_TICK), v.0, v.1);
+        }
+        let mut token_changes: Vec<(Cycle, End)> = Vec::new();
+        for ev in events {
+            match ev {
+                LinkEvent::Word(w) => {
+                    level_changes.push((w.complete, 1, w.from, 1, -1));
+                    level_changes.push((w.complete, 1, w.from.other(), 0, 1));
+                }
+                // A handover is reported when it is granted; its token changes hands
+                // later, possibly after `stop`: the stream keeps it until then.
+                LinkEvent::Handover(h) => token_changes.push((h.complete, h.to)),
+            }
+        }
+        level_changes.sort_by_key(|&(c, order, ..)| (c, order));
+        for (c, _, e, which, d) in level_changes {
+            let l = &mut self.level[e.index()][which];
+            *l += d;
+            if let Some(v) = &m.ends[e.index()] {
+                let var = if which == 0 { v.in_level } else { v.out_level };
+                stream.change(c.saturating_mul(NS_PER_CYCLE), var, Val::level(*l));
+            }
+        }
+        for (c, to) in token_changes {
+            for e in [End::A, End::B] {
+                if let Some(v) = &m.ends[e.index()] {
+                    stream.change(
+                        c.saturating_mul(NS_PER_CYCLE),
+                        v.token,
+                        Val::Bit((e == to) as u8),
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Re-runs one link from its fold's start to `run_to` without its edges, and compares
+/// its words and handovers with the recorded ones.
+fn rerun_counts(
     m: &LinkVars,
     f: &Fold,
     timing: LinkTiming,
     header: &TraceHeader,
     run_to: Cycle,
 ) -> Result<LinkStats, ExportError> {
-    let ends = header.links[m.link];
     let start = f.start;
     if run_to >= start && run_to - start > MAX_REPLAY_CYCLES {
         return Err(ExportError::Options(format!(
@@ -579,91 +812,23 @@ fn replay(
             m.link
         )));
     }
-    let mut link = if start == 0 {
-        let mut l = SignalLink::new(timing, true);
-        for e in [End::A, End::B] {
-            if ends[e.index()] == Attach::Absent {
-                l.set_absent(e);
-            }
-        }
-        l
-    } else {
-        let q = [End::A, End::B].map(|e| QuietEnd {
-            output: f.out[e.index()].iter().copied().collect(),
-            input: f.inp[e.index()].iter().copied().collect(),
-            input_halted: f.halts[e.index()].0,
-            output_halted: f.halts[e.index()].1,
-            absent: ends[e.index()] == Attach::Absent,
-        });
-        SignalLink::resume(timing, true, start, f.owner(), q, f.creq_since(&ends))
-    };
-    // The state at the start: lines, levels, token.
-    let at = start.saturating_mul(NS_PER_CYCLE);
-    let creq = f.creq_since(&ends).is_some() as u8;
-    sheet.change(at, m.lines[0], Val::Bit(creq));
-    for v in &m.lines[1..4] {
-        sheet.change(at, *v, Val::Bit(0));
-    }
-    sheet.change(
-        at,
-        m.lines[4],
-        f.last_word.map_or(Val::Unknown, |(_, w)| Val::Num(w >> 24)),
-    );
-    let mut level = [[0i64; 2]; 2]; // [end][in, out]
-    let owner = f.owner();
-    for e in [End::A, End::B] {
-        level[e.index()] = [f.inp[e.index()].len() as i64, f.out[e.index()].len() as i64];
-        if let Some(v) = &m.ends[e.index()] {
-            sheet.change(at, v.token, Val::Bit((owner == e) as u8));
-            sheet.change(at, v.in_level, Val::level(level[e.index()][0]));
-            sheet.change(at, v.out_level, Val::level(level[e.index()][1]));
-        }
-    }
-    // Level changes from the actions (at their cycle, before the link reacts).
-    let mut level_changes: Vec<(Cycle, u8, End, usize, i64)> = Vec::new();
-    for e in [End::A, End::B] {
-        for &(c, a) in &f.actions[e.index()] {
-            if c > run_to {
-                break;
-            }
-            match a {
-                Action::Write(_) => level_changes.push((c, 0, e, 1, 1)),
-                Action::Read => level_changes.push((c, 0, e, 0, -1)),
-                Action::Halt { .. } => {}
-            }
-            link.submit(e, c, a);
-        }
-    }
-    // Step the model in chunks, keeping the edges and events as they come.
-    let mut rerun: Vec<LinkEvent> = Vec::new();
-    let mut token_changes: Vec<(Cycle, End)> = Vec::new();
+    let mut r = Replay::new(m, f, timing, header, false);
+    // The re-run's events that complete by `run_to`, position by position against the
+    // recorded ones.
+    let (mut rerun, mut same, mut words) = (0usize, 0usize, 0u64);
     let mut t = start;
     if run_to >= start {
         loop {
             let stop = run_to.min(t.saturating_add(CHUNK_CYCLES - 1));
-            link.process_through(stop);
-            for Edge {
-                tick, line, value, ..
-            } in link.take_edges()
-            {
-                let v = match line {
-                    Line::Creq => (m.lines[0], Val::Bit(value)),
-                    Line::Cack => (m.lines[1], Val::Bit(value)),
-                    Line::Cstrb => (m.lines[2], Val::Bit(value)),
-                    Line::Crdy => (m.lines[3], Val::Bit(value)),
-                    Line::Data => (m.lines[4], Val::Num(value as u32)),
-                };
-                sheet.change(tick.saturating_mul(NS_PER_TICK), v.0, v.1);
-            }
-            for ev in link.take_events() {
-                match ev {
-                    LinkEvent::Word(w) => {
-                        level_changes.push((w.complete, 1, w.from, 1, -1));
-                        level_changes.push((w.complete, 1, w.from.other(), 0, 1));
-                    }
-                    LinkEvent::Handover(h) => token_changes.push((h.complete, h.to)),
+            for ev in r.step(stop, run_to, |_, _, _| {}) {
+                if complete_of(&ev) > run_to {
+                    continue;
                 }
-                rerun.push(ev);
+                if f.recorded.get(rerun) == Some(&ev) {
+                    same += 1;
+                }
+                rerun += 1;
+                words += matches!(ev, LinkEvent::Word(_)) as u64;
             }
             if stop >= run_to {
                 break;
@@ -671,46 +836,18 @@ fn replay(
             t = stop + 1;
         }
     }
-    level_changes.sort_by_key(|&(c, order, ..)| (c, order));
-    for (c, _, e, which, d) in level_changes {
-        let l = &mut level[e.index()][which];
-        *l += d;
-        if let Some(v) = &m.ends[e.index()] {
-            let var = if which == 0 { v.in_level } else { v.out_level };
-            sheet.change(c.saturating_mul(NS_PER_CYCLE), var, Val::level(*l));
-        }
-    }
-    for (c, to) in token_changes {
-        for e in [End::A, End::B] {
-            if let Some(v) = &m.ends[e.index()] {
-                sheet.change(
-                    c.saturating_mul(NS_PER_CYCLE),
-                    v.token,
-                    Val::Bit((e == to) as u8),
-                );
-            }
-        }
-    }
-    // Compare with the recording.
-    let recorded: Vec<&LinkEvent> = f
+    let recorded = f
         .recorded
         .iter()
         .filter(|e| complete_of(e) <= run_to)
-        .collect();
-    rerun.retain(|e| complete_of(e) <= run_to);
-    let same = rerun.iter().zip(&recorded).filter(|(a, b)| a == *b).count();
-    let mismatches = (rerun.len().max(recorded.len()) - same) as u64;
-    let words = rerun
-        .iter()
-        .filter(|e| matches!(e, LinkEvent::Word(_)))
-        .count() as u64;
+        .count();
     Ok(LinkStats {
         link: m.link,
         resumed_at: start,
         timing,
         edges: 0,
         words,
-        mismatches,
+        mismatches: (rerun.max(recorded) - same) as u64,
     })
 }
 
@@ -736,12 +873,10 @@ impl Val {
     }
 }
 
+/// The vars: width and initial value of each.
 #[derive(Default)]
 struct Sheet {
-    /// Width and initial value of each var.
     vars: Vec<(u32, Val)>,
-    /// (ns, sequence, var, value).
-    changes: Vec<(u64, u64, usize, Val)>,
 }
 
 struct Written {
@@ -763,74 +898,110 @@ impl Sheet {
         self.vars.push((width, init));
         self.vars.len() - 1
     }
+}
 
-    fn change(&mut self, ns: u64, var: usize, v: Val) {
-        let seq = self.changes.len() as u64;
-        self.changes.push((ns, seq, var, v));
+/// The value changes on their way to the VCD. Changes come in any order, each with a
+/// sequence number; [`Stream::flush`] writes those before a time no later change can
+/// precede, in time order: the changes up to the window's start folded into the initial
+/// values (dumped at its start), then at each later time one value per var (the last
+/// change to it there), only real changes, up to `end_ns`.
+struct Stream {
+    widths: Vec<u32>,
+    defined: Vec<bool>,
+    cur: Vec<Val>,
+    per_var: Vec<u64>,
+    /// (ns, sequence, var, value).
+    pending: Vec<(u64, u64, usize, Val)>,
+    seq: u64,
+    from_ns: u64,
+    end_ns: u64,
+    dumped: bool,
+    group: Vec<(usize, Val)>,
+}
+
+impl Stream {
+    fn new(sheet: &Sheet, defined: Vec<bool>, from_ns: u64, end_ns: u64) -> Stream {
+        Stream {
+            widths: sheet.vars.iter().map(|v| v.0).collect(),
+            cur: sheet.vars.iter().map(|v| v.1).collect(),
+            per_var: vec![0; sheet.vars.len()],
+            defined,
+            pending: Vec::new(),
+            seq: 0,
+            from_ns,
+            end_ns,
+            dumped: false,
+            group: Vec::new(),
+        }
     }
 
-    /// Folds the changes before `from_ns` into the initial values, dumps those at
-    /// `from_ns`, then writes every later change up to `end_ns` (one value per var per
-    /// timestamp, only real changes).
-    fn write<W: Write>(
-        &mut self,
-        w: &mut vcd::Writer<W>,
-        defined: &[bool],
-        from_ns: u64,
-        end_ns: u64,
-    ) -> std::io::Result<Written> {
-        self.changes.sort_by_key(|&(ns, seq, _, _)| (ns, seq));
-        let mut cur: Vec<Val> = self.vars.iter().map(|v| v.1).collect();
+    fn change(&mut self, ns: u64, var: usize, v: Val) {
+        self.pending.push((ns, self.seq, var, v));
+        self.seq += 1;
+    }
+
+    /// Writes every change before `limit_ns`: the caller promises no change added later
+    /// is before it.
+    fn flush<W: Write>(&mut self, w: &mut vcd::Writer<W>, limit_ns: u64) -> std::io::Result<()> {
+        self.pending
+            .sort_unstable_by_key(|&(ns, seq, _, _)| (ns, seq));
+        let n = self.pending.partition_point(|c| c.0 < limit_ns);
         let mut i = 0;
-        while i < self.changes.len() && self.changes[i].0 < from_ns {
-            let (_, _, var, v) = self.changes[i];
-            cur[var] = v;
+        // Changes up to the window's start (inclusive) belong to its initial values.
+        while i < n && self.pending[i].0 <= self.from_ns {
+            let (_, _, var, v) = self.pending[i];
+            self.cur[var] = v;
             i += 1;
         }
-        // Changes exactly at the window's start belong to its initial values.
-        while i < self.changes.len() && self.changes[i].0 == from_ns {
-            let (_, _, var, v) = self.changes[i];
-            cur[var] = v;
-            i += 1;
-        }
-        w.timestamp(from_ns)?;
-        w.begin(SimulationCommand::Dumpvars)?;
-        for (var, v) in cur.iter().enumerate() {
-            if defined[var] {
-                put(w, var_id(var), self.vars[var].0, *v)?;
+        if !self.dumped && limit_ns > self.from_ns {
+            self.dumped = true;
+            w.timestamp(self.from_ns)?;
+            w.begin(SimulationCommand::Dumpvars)?;
+            for (var, v) in self.cur.iter().enumerate() {
+                if self.defined[var] {
+                    put(w, var_id(var), self.widths[var], *v)?;
+                }
             }
+            w.end()?;
         }
-        w.end()?;
-        let mut per_var = vec![0u64; self.vars.len()];
-        let mut group: Vec<(usize, Val)> = Vec::new();
-        while i < self.changes.len() {
-            let ns = self.changes[i].0;
-            if ns >= end_ns {
+        while i < n {
+            let ns = self.pending[i].0;
+            if ns >= self.end_ns {
                 break;
             }
-            group.clear();
-            while i < self.changes.len() && self.changes[i].0 == ns {
-                let (_, _, var, v) = self.changes[i];
-                match group.iter_mut().find(|g| g.0 == var) {
+            self.group.clear();
+            while i < n && self.pending[i].0 == ns {
+                let (_, _, var, v) = self.pending[i];
+                match self.group.iter_mut().find(|g| g.0 == var) {
                     Some(g) => g.1 = v,
-                    None => group.push((var, v)),
+                    None => self.group.push((var, v)),
                 }
                 i += 1;
             }
-            group.retain(|&(var, v)| cur[var] != v && defined[var]);
-            if group.is_empty() {
+            let (cur, defined) = (&self.cur, &self.defined);
+            self.group.retain(|&(var, v)| cur[var] != v && defined[var]);
+            if self.group.is_empty() {
                 continue;
             }
-            group.sort_by_key(|g| g.0);
+            self.group.sort_by_key(|g| g.0);
             w.timestamp(ns)?;
-            for &(var, v) in &group {
-                cur[var] = v;
-                per_var[var] += 1;
-                put(w, var_id(var), self.vars[var].0, v)?;
+            for &(var, v) in &self.group {
+                self.cur[var] = v;
+                self.per_var[var] += 1;
+                put(w, var_id(var), self.widths[var], v)?;
             }
         }
-        w.timestamp(end_ns.max(from_ns))?;
-        Ok(Written { per_var })
+        self.pending.drain(..n);
+        Ok(())
+    }
+
+    /// Writes the rest (up to `end_ns`) and the closing timestamp.
+    fn finish<W: Write>(mut self, w: &mut vcd::Writer<W>) -> std::io::Result<Written> {
+        self.flush(w, u64::MAX)?;
+        w.timestamp(self.end_ns.max(self.from_ns))?;
+        Ok(Written {
+            per_var: self.per_var,
+        })
     }
 }
 
