@@ -250,9 +250,10 @@ struct RunArgs {
     /// pages when a worker's cache cannot hold the other workers' memories at once].
     #[arg(long, value_enum, value_name = "VM")]
     vm: Option<VmArg>,
-    /// With pages: the most words a page holds [default: 512, or the smallest page the
-    /// scene allows].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    // The default is formatted from `run::DEFAULT_PAGE_WORDS` (it said 512 while runs
+    // used 256).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..),
+          help = format!("With pages: the most words a page holds [default: {}, or the smallest page the scene allows]", run::DEFAULT_PAGE_WORDS))]
     page_words: Option<u32>,
 }
 

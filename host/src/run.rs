@@ -759,7 +759,7 @@ fn largest_record(scene: &Scene, w: u32) -> u32 {
 /// # Errors
 /// A page budget below the smallest page or above `MAX_PAGE_WORDS`, pages with
 /// motion picture coherence (its nets tell remote records by the whole memory that
-/// holds them), or a page budget with `--vm whole`.
+/// holds them), or a page budget with whole memories (forced or chosen).
 pub fn plan_vm<W: Scalar>(
     scene: &Scene,
     topology: &Topology,
@@ -826,6 +826,13 @@ pub fn plan_vm<W: Scalar>(
             }
         }
     };
+    if let (Vm::Whole, Some(b)) = (plan.vm, opts.page_words) {
+        // Chosen, not forced (that is refused above): a budget that nothing would use.
+        return Err(RunError::Options(format!(
+            "--page-words {b} sets the page budget of pages, but this run sends whole memories ({}); add --vm pages to render with pages",
+            plan.reason
+        )));
+    }
     if plan.vm == Vm::Pages && opts.coherence {
         return Err(RunError::Options(format!(
             "pages ({}) do not go with --coherence: its nets tell which worker holds a remote record by the whole memory it came in; use --vm whole, or render without --coherence",

@@ -211,6 +211,15 @@ fn the_run_picks_whole_memories_unless_one_cannot_fit_a_cache() {
             other => panic!("--page-words {bad}: {other:?}"),
         }
     }
+    // A budget for a run that chooses whole memories would be silently unused.
+    let unused = RunOptions {
+        page_words: Some(300),
+        ..RunOptions::default()
+    };
+    match run::plan_vm::<F40>(&b2, &ppds, &unused) {
+        Err(RunError::Options(e)) => assert!(e.contains("add --vm pages"), "{e}"),
+        other => panic!("--page-words with whole memories: {other:?}"),
+    }
     let coh = RunOptions {
         vm: Some(Vm::Pages),
         coherence: true,
