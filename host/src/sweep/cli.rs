@@ -1,7 +1,7 @@
 //! `ppds sweep`'s command line (kept here, beside the sweep, so `main.rs` only
 //! dispatches).
 
-use super::{Emit, SweepOptions};
+use super::{Emit, Status, SweepOptions};
 use clap::{Args, ValueEnum};
 use std::io::Write;
 use std::path::PathBuf;
@@ -28,9 +28,9 @@ pub struct SweepArgs {
     /// Runs at once [default: the machine's cores].
     #[arg(long, short, value_name = "N", default_value_t = 0)]
     pub jobs: usize,
-    /// Only these runs, by index: for example 0,3-5.
+    /// Only these runs, by index: for example 0,3-5 (also with --list and --emit).
     #[arg(long, value_name = "LIST", value_parser = parse_list)]
-    pub only: Option<Vec<usize>>,
+    pub only: Option<RunList>,
     /// Skip runs whose result file is there, ok, with the same configuration.
     #[arg(long)]
     pub skip_existing: bool,
@@ -54,8 +54,19 @@ pub struct SweepArgs {
     pub quiet: bool,
 }
 
-fn parse_list(s: &str) -> Result<Vec<usize>, String> {
-    crate::trace::parse_list(s)
+/// `--only`'s run indices. A newtype, not a `Vec<usize>`: clap takes an
+/// `Option<Vec<T>>` field for an option given many times, each value a `T`, and
+/// `parse_list` gives the whole list from one value (clap panicked with "Mismatch
+/// between definition and access" on every `--only`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RunList(pub Vec<usize>);
+
+fn parse_list(s: &str) -> Result<RunList, String> {
+    let v = crate::trace::parse_list(s)?;
+    if v.is_empty() {
+        return Err(format!("{s:?} names no run (for example 0,3-5)"));
+    }
+    Ok(RunList(v))
 }
 
 /// Runs `ppds sweep`.
@@ -76,8 +87,9 @@ fn go(a: &SweepArgs) -> Result<ExitCode, String> {
         .clone()
         .or_else(|| sweep.out.clone())
         .unwrap_or_else(|| PathBuf::from(format!("sweep-{}", sweep.name)));
+    let only = a.only.as_ref().map(|l| l.0.as_slice());
     if a.list {
-        print!("{}", super::list(&sweep));
+        print!("{}", super::list(&sweep, only)?);
         return Ok(ExitCode::SUCCESS);
     }
     if let Some(e) = a.emit {
@@ -85,7 +97,8 @@ fn go(a: &SweepArgs) -> Result<ExitCode, String> {
             EmitArg::Parallel => Emit::Parallel,
             EmitArg::Slurm => Emit::Slurm,
         };
-        let text = super::emit(&sweep, how, &a.bin, &a.file, &out);
+        let indices = super::selected(&sweep, only)?;
+        let text = super::emit_runs(&sweep, &indices, how, &a.bin, &a.file, &out);
         match &a.output {
             Some(p) => {
                 std::fs::write(p, &text)
@@ -93,7 +106,7 @@ fn go(a: &SweepArgs) -> Result<ExitCode, String> {
                 if !a.quiet {
                     eprintln!(
                         "ppds: {} jobs written to {} (results go to {})",
-                        sweep.runs.len(),
+                        indices.len(),
                         p.display(),
                         out.display()
                     );
@@ -111,7 +124,7 @@ fn go(a: &SweepArgs) -> Result<ExitCode, String> {
         &SweepOptions {
             out: out.clone(),
             jobs: a.jobs,
-            only: a.only.clone(),
+            only: only.map(<[usize]>::to_vec),
             skip_existing: a.skip_existing,
             keep_traces: a.keep_traces,
             progress: !a.quiet,
@@ -124,11 +137,22 @@ fn go(a: &SweepArgs) -> Result<ExitCode, String> {
     for e in &summary.write_errors {
         eprintln!("ppds: error: {e}");
     }
-    // A sweep whose runs failed still did its job (their results say why); only results
-    // that could not be written make it fail.
-    Ok(if summary.write_errors.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    })
+    // Like `ppds run`, a sweep with a run that did not end ok fails (exit status 1), and
+    // says so on stderr even with -q (emitted jobs run with -q); the results of every
+    // run are written all the same, failed ones with their error and partial report.
+    let not_ok = summary.runs.iter().filter(|r| r.2 != Status::Ok).count();
+    if not_ok > 0 || !summary.write_errors.is_empty() {
+        eprintln!(
+            "ppds: error: {not_ok} of {} runs not ok{} (results in {})",
+            summary.runs.len(),
+            if summary.write_errors.is_empty() {
+                String::new()
+            } else {
+                format!(", {} results not written", summary.write_errors.len())
+            },
+            out.display()
+        );
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -18,12 +18,14 @@
 //! ```
 //!
 //! Every setting (`scene`, `objects`, `workers`, `topology`, `root`, `size`, `frames`,
-//! `seed`, `speed`, `coherence`, `scalar`, `trace`) may stand in `[base]`, in a `[[run]]`
-//! and, as a list, in `[vary]`. Unknown keys are errors; every error names the file and
+//! `seed`, `speed`, `coherence`, `scalar`, `trace`, `vm`) may stand in `[base]`, in a
+//! `[[run]]` and, as a list, in `[vary]`. A setting left out is `ppds run`'s default
+//! for it; `vm` left out (or `"auto"`) is the virtual memory `ppds run` picks
+//! without `--vm` (`run::plan_vm`). Unknown keys are errors; every error names the file and
 //! line.
 
 use super::{RootChoice, RunConfig, SceneChoice, TopologyChoice};
-use crate::run::ScalarKind;
+use crate::run::{ScalarKind, Vm};
 use serde::Deserialize;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -78,6 +80,7 @@ struct SettingsDe {
     coherence: Option<Spanned<bool>>,
     scalar: Option<Spanned<String>>,
     trace: Option<Spanned<bool>>,
+    vm: Option<Spanned<String>>,
 }
 
 type List<T> = Option<Spanned<Vec<Spanned<T>>>>;
@@ -97,6 +100,7 @@ struct VaryDe {
     coherence: List<bool>,
     scalar: List<String>,
     trace: List<bool>,
+    vm: List<String>,
 }
 
 /// A parsed sweep file: its name, where results go by default, and its runs in order.
@@ -115,6 +119,10 @@ pub struct SweepFile {
 /// The most runs one sweep file may expand to (a typo such as `seed = [0..]` in a
 /// product must not start a million runs).
 pub const MAX_RUNS: usize = 10_000;
+
+/// The most frames a run may have: `ppds run --frames`'s bound (1 to 1 000 000), so a
+/// sweep file takes every run `ppds run` takes.
+pub const MAX_FRAMES: u32 = 1_000_000;
 
 pub(crate) fn line_of(text: &str, offset: usize) -> usize {
     let end = offset.min(text.len());
@@ -150,7 +158,7 @@ enum Val {
     Bool(Spanned<bool>),
 }
 
-const KEYS: [&str; 12] = [
+const KEYS: [&str; 13] = [
     "scene",
     "objects",
     "workers",
@@ -163,6 +171,7 @@ const KEYS: [&str; 12] = [
     "coherence",
     "scalar",
     "trace",
+    "vm",
 ];
 
 fn settings_pairs(s: &SettingsDe) -> Vec<(&'static str, Val)> {
@@ -184,6 +193,7 @@ fn settings_pairs(s: &SettingsDe) -> Vec<(&'static str, Val)> {
     push("coherence", s.coherence.clone().map(Val::Bool));
     push("scalar", s.scalar.clone().map(Val::Str));
     push("trace", s.trace.clone().map(Val::Bool));
+    push("vm", s.vm.clone().map(Val::Str));
     v
 }
 
@@ -214,6 +224,7 @@ fn vary_lists(v: &VaryDe) -> Vec<(&'static str, Spanned<()>, Vec<Val>)> {
         list("coherence", &v.coherence, Val::Bool),
         list("scalar", &v.scalar, Val::Str),
         list("trace", &v.trace, Val::Bool),
+        list("vm", &v.vm, Val::Str),
     ]
     .into_iter()
     .flatten()
@@ -425,7 +436,7 @@ fn resolve(ctx: &Ctx<'_>, r: &Raw, line: usize) -> Result<RunConfig, SweepFileEr
             ("size", Val::Str(s)) => {
                 c.size = super::parse_size(s.get_ref()).map_err(|m| ctx.err(s, m))?;
             }
-            ("frames", Val::Int(s)) => c.frames = int_in(ctx, s, "frames", 1, 10_000)?,
+            ("frames", Val::Int(s)) => c.frames = int_in(ctx, s, "frames", 1, MAX_FRAMES as i64)?,
             ("seed", Val::Int(s)) => c.seed = int_in(ctx, s, "seed", 0, u32::MAX as i64)?,
             ("speed", Val::Float(s)) => {
                 let x = *s.get_ref();
@@ -442,6 +453,19 @@ fn resolve(ctx: &Ctx<'_>, r: &Raw, line: usize) -> Result<RunConfig, SweepFileEr
                     .map_err(|m| ctx.err(s, m))?;
             }
             ("trace", Val::Bool(s)) => c.trace = *s.get_ref(),
+            ("vm", Val::Str(s)) => {
+                c.vm = match s.get_ref().as_str() {
+                    "auto" => None,
+                    o => Some(o.parse::<Vm>().map_err(|_| {
+                        ctx.err(
+                            s,
+                            format!(
+                            "vm {o:?}: use \"auto\" (what ppds run picks), \"whole\" or \"pages\""
+                        ),
+                        )
+                    })?),
+                }
+            }
             (k, v) => {
                 let what = match k {
                     "objects" | "workers" | "frames" | "seed" => "an integer",
@@ -471,6 +495,12 @@ fn resolve(ctx: &Ctx<'_>, r: &Raw, line: usize) -> Result<RunConfig, SweepFileEr
         return Err(fail(
             "objects",
             "objects = N varies the built-in thesis-20 scene only (scene = \"thesis-20\")".into(),
+        ));
+    }
+    if c.coherence && c.vm == Some(Vm::Pages) {
+        return Err(fail(
+            "vm",
+            "vm = \"pages\" does not go with coherence = true (its nets tell remote records by the whole memory they came in, as ppds run --vm pages --coherence says); use vm = \"whole\" or \"auto\"".into(),
         ));
     }
     if c.coherence && !super::COHERENCE_AVAILABLE {

@@ -17,7 +17,7 @@ pub mod file;
 pub mod scenes;
 pub mod tracestats;
 
-use crate::run::{self, RunError, RunOptions, ScalarKind};
+use crate::run::{self, RunError, RunOptions, ScalarKind, Vm};
 use c40_sim::topology::{self, RootAt, Topology};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -156,6 +156,13 @@ pub struct RunConfig {
     pub scalar: ScalarKind,
     /// Record a trace and keep its message statistics ([`tracestats`]).
     pub trace: bool,
+    /// The workers' virtual memory the file forces (`vm = "whole"` or `"pages"`);
+    /// `None` (no `vm`, or `vm = "auto"`): what `ppds run` picks without `--vm`
+    /// ([`run::plan_vm`]: whole memories unless a worker's cache cannot hold the other
+    /// workers' memories). Not written when `None`, so the results of files without
+    /// `vm` are as before.
+    #[serde(default, skip_serializing_if = "Option::is_none", with = "vm_name")]
+    pub vm: Option<Vm>,
     /// The topology's name, once resolved.
     pub topology_name: String,
     /// Nodes, root included, once resolved.
@@ -177,6 +184,7 @@ impl Default for RunConfig {
             coherence: false,
             scalar: ScalarKind::C40,
             trace: false,
+            vm: None,
             topology_name: String::new(),
             nodes: 0,
         }
@@ -195,6 +203,26 @@ mod scalar_name {
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<ScalarKind, D::Error> {
         let s = String::deserialize(d)?;
         s.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+/// An optional `Vm` as its name (`whole`, `pages`) in result files.
+mod vm_name {
+    use crate::run::Vm;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(k: &Option<Vm>, s: S) -> Result<S::Ok, S::Error> {
+        match k {
+            Some(v) => s.serialize_str(v.name()),
+            None => s.serialize_none(),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vm>, D::Error> {
+        match Option::<String>::deserialize(d)? {
+            Some(s) => s.parse().map(Some).map_err(serde::de::Error::custom),
+            None => Ok(None),
+        }
     }
 }
 
@@ -218,7 +246,7 @@ impl RunConfig {
     /// A file-name-safe id, unique within a sweep: the index and the settings.
     pub fn id(&self, index: usize) -> String {
         let raw = format!(
-            "{index:03}-w{}-{}-{}-s{}-{}-seed{}-{}x{}-f{}{}",
+            "{index:03}-w{}-{}-{}-s{}-{}-seed{}-{}x{}-f{}{}{}",
             self.worker_count(),
             self.topology_name,
             self.scene_name(),
@@ -232,7 +260,8 @@ impl RunConfig {
                 String::new()
             } else {
                 format!("-{}", self.scalar)
-            }
+            },
+            self.vm.map_or(String::new(), |v| format!("-vm{v}"))
         );
         raw.chars()
             .map(|c| {
@@ -531,6 +560,7 @@ pub fn run_options(
         rgb: false,
         speed: c.speed,
         coherence: c.coherence,
+        vm: c.vm,
         ..RunOptions::default()
     })
 }
@@ -579,7 +609,15 @@ pub fn run_one(
 ) -> RunResult {
     let id = c.id(index);
     let wall = Instant::now();
-    let trace_path = c.trace.then(|| dir.join(format!("{id}.trace")));
+    // The run writes its trace to a temporary name, `DIR/<id>.trace.tmp`; it becomes
+    // `DIR/<id>.trace` only when kept. A temporary left by an interrupted sweep is
+    // removed when the same run runs again (here, and by [`run_sweep`] for its runs), and
+    // must go first in any case: a run that fails before it writes a trace would read
+    // the stale one's statistics as its own.
+    let trace_path = c.trace.then(|| trace_temporary(dir, &id));
+    if let Some(tp) = &trace_path {
+        let _ = std::fs::remove_file(tp);
+    }
     let mut result = RunResult {
         format: FORMAT.into(),
         version: VERSION,
@@ -634,13 +672,55 @@ pub fn run_one(
                     });
                 }
             }
-            if !keep_trace {
-                let _ = std::fs::remove_file(tp);
+        }
+        let kept = dir.join(format!("{id}.trace"));
+        if keep_trace && tp.exists() {
+            if let Err(e) = std::fs::rename(tp, &kept) {
+                let note = format!("{}: cannot keep the trace: {e}", kept.display());
+                result.error = Some(match result.error.take() {
+                    Some(x) => format!("{x}; {note}"),
+                    None => note,
+                });
             }
+        } else {
+            // Also a trace an earlier --keep-traces run of this id kept: it would not
+            // be this result's (a sweep has always deleted it here).
+            let _ = std::fs::remove_file(tp);
+            let _ = std::fs::remove_file(&kept);
         }
     }
     result.wall_seconds = wall.elapsed().as_secs_f64();
     result
+}
+
+/// Where run `id` writes its trace while it runs: `DIR/<id>.trace.tmp`.
+pub fn trace_temporary(dir: &Path, id: &str) -> PathBuf {
+    dir.join(format!("{id}.trace.tmp"))
+}
+
+/// Removes what an interrupted run of `ids` left in `dir`: its temporary trace
+/// (`<id>.trace.tmp`) and half-written result (`<id>.tmp…`). Only these runs' files:
+/// emitted jobs of the same sweep may be running other runs into `dir` at the same time.
+fn remove_stale_temporaries(dir: &Path, ids: &[String]) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let ids: std::collections::HashSet<&str> = ids.iter().map(String::as_str).collect();
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let stale = name
+            .strip_suffix(".trace.tmp")
+            .is_some_and(|id| ids.contains(id))
+            || name.rsplit_once(".tmp").is_some_and(|(id, n)| {
+                !n.is_empty()
+                    && n.bytes().all(|b| b.is_ascii_digit() || b == b'-')
+                    && ids.contains(id)
+            });
+        if stale && e.file_type().is_ok_and(|t| t.is_file()) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// Writes a result to `DIR/<id>.json` (through a temporary file and a rename).
@@ -687,6 +767,27 @@ pub fn read_result(path: &Path) -> Result<RunResult, String> {
     Ok(r)
 }
 
+/// The indices of the runs `only` names (all of them with `None`), in its order.
+///
+/// # Errors
+/// `only` names a run the sweep has not.
+pub fn selected(sweep: &SweepFile, only: Option<&[usize]>) -> Result<Vec<usize>, String> {
+    match only {
+        None => Ok((0..sweep.runs.len()).collect()),
+        Some(v) => {
+            if let Some(&bad) = v.iter().find(|&&i| i >= sweep.runs.len()) {
+                return Err(format!(
+                    "--only {bad}: the sweep {} has runs 0 to {}",
+                    sweep.name,
+                    sweep.runs.len().saturating_sub(1)
+                ));
+            }
+            let mut seen = std::collections::BTreeSet::new();
+            Ok(v.iter().copied().filter(|&i| seen.insert(i)).collect())
+        }
+    }
+}
+
 /// Runs the sweep's runs (those `opts.only` names) on `opts.jobs` threads, writing a
 /// result file for each as it finishes; a failed run keeps its partial result and the
 /// sweep goes on.
@@ -696,19 +797,9 @@ pub fn read_result(path: &Path) -> Result<RunResult, String> {
 pub fn run_sweep(sweep: &SweepFile, opts: &SweepOptions) -> Result<SweepSummary, String> {
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| format!("{}: cannot create: {e}", opts.out.display()))?;
-    let indices: Vec<usize> = match &opts.only {
-        None => (0..sweep.runs.len()).collect(),
-        Some(v) => {
-            if let Some(&bad) = v.iter().find(|&&i| i >= sweep.runs.len()) {
-                return Err(format!(
-                    "--only {bad}: the sweep {} has runs 0 to {}",
-                    sweep.name,
-                    sweep.runs.len().saturating_sub(1)
-                ));
-            }
-            v.clone()
-        }
-    };
+    let indices = selected(sweep, opts.only.as_deref())?;
+    let ids: Vec<String> = indices.iter().map(|&i| sweep.runs[i].id(i)).collect();
+    remove_stale_temporaries(&opts.out, &ids);
     let mut summary = SweepSummary::default();
     let todo: Vec<usize> = indices
         .into_iter()
@@ -847,7 +938,20 @@ fn quote(s: &str) -> String {
 /// The sweep's runs as independent jobs: each is `BIN sweep FILE --only K --out DIR -q`,
 /// which writes the same `DIR/<id>.json` as a local sweep.
 pub fn emit(sweep: &SweepFile, how: Emit, bin: &str, file: &Path, out: &Path) -> String {
-    let n = sweep.runs.len();
+    let all: Vec<usize> = (0..sweep.runs.len()).collect();
+    emit_runs(sweep, &all, how, bin, file, out)
+}
+
+/// [`emit`] for the runs `indices` (from [`selected`]) only.
+pub fn emit_runs(
+    sweep: &SweepFile,
+    indices: &[usize],
+    how: Emit,
+    bin: &str,
+    file: &Path,
+    out: &Path,
+) -> String {
+    let n = indices.len();
     let cmd = |k: &str| {
         format!(
             "{} sweep {} --only {k} --out {} --jobs 1 -q",
@@ -859,7 +963,7 @@ pub fn emit(sweep: &SweepFile, how: Emit, bin: &str, file: &Path, out: &Path) ->
     match how {
         Emit::Parallel => {
             let mut s = String::new();
-            for k in 0..n {
+            for k in indices {
                 s.push_str(&cmd(&k.to_string()));
                 s.push('\n');
             }
@@ -878,7 +982,7 @@ pub fn emit(sweep: &SweepFile, how: Emit, bin: &str, file: &Path, out: &Path) ->
                 "# Submit from the directory the paths below are relative to: sbatch THIS_FILE"
             );
             let _ = writeln!(s, "#SBATCH --job-name=ppds-{}", sweep.name);
-            let _ = writeln!(s, "#SBATCH --array=0-{}", n.saturating_sub(1));
+            let _ = writeln!(s, "#SBATCH --array={}", array_list(indices));
             let _ = writeln!(s, "#SBATCH --ntasks=1");
             let _ = writeln!(s, "#SBATCH --cpus-per-task=1");
             let _ = writeln!(s, "#SBATCH --mem=1G");
@@ -891,24 +995,54 @@ pub fn emit(sweep: &SweepFile, how: Emit, bin: &str, file: &Path, out: &Path) ->
     }
 }
 
-/// The runs of a sweep, one line each (`ppds sweep --list`).
-pub fn list(sweep: &SweepFile) -> String {
+/// `0-4`, `1,3,7-9`: the indices as a Slurm `--array` list.
+fn array_list(indices: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut k = 0;
+    while k < indices.len() {
+        let mut j = k;
+        while j + 1 < indices.len() && indices[j + 1] == indices[j] + 1 {
+            j += 1;
+        }
+        parts.push(if j == k {
+            indices[k].to_string()
+        } else {
+            format!("{}-{}", indices[k], indices[j])
+        });
+        k = j + 1;
+    }
+    parts.join(",")
+}
+
+/// The runs of a sweep that `only` names (all with `None`), one line each
+/// (`ppds sweep --list`).
+///
+/// # Errors
+/// `only` names a run the sweep has not.
+pub fn list(sweep: &SweepFile, only: Option<&[usize]>) -> Result<String, String> {
+    let indices = selected(sweep, only)?;
     let mut s = String::new();
-    for (i, c) in sweep.runs.iter().enumerate() {
+    for i in indices.iter().copied() {
+        let c = &sweep.runs[i];
         let _ = writeln!(
             s,
-            "{:>4}  {}  ({} nodes, {}, {} frames{}{})",
+            "{:>4}  {}  ({} nodes, {}, {} frames{}{}{})",
             i,
             c.id(i),
             c.nodes,
             c.topology_name,
             c.frames,
             if c.coherence { ", coherence" } else { "" },
-            if c.trace { ", traced" } else { "" }
+            if c.trace { ", traced" } else { "" },
+            c.vm.map_or(String::new(), |v| format!(", vm {v}"))
         );
     }
-    let _ = writeln!(s, "{} runs", sweep.runs.len());
-    s
+    if indices.len() == sweep.runs.len() {
+        let _ = writeln!(s, "{} runs", sweep.runs.len());
+    } else {
+        let _ = writeln!(s, "{} of {} runs", indices.len(), sweep.runs.len());
+    }
+    Ok(s)
 }
 
 #[cfg(test)]
