@@ -402,6 +402,41 @@ fn the_vcd_models_only_the_chosen_ports() {
     );
 }
 
+#[test]
+fn streamed_and_held_vcds_are_the_same_bytes() {
+    let windows = [
+        tvcd::VcdOptions::default(),
+        tvcd::VcdOptions {
+            from: 100,
+            to: Some(400),
+            ..Default::default()
+        },
+        tvcd::VcdOptions {
+            nodes: Some(vec![2]),
+            from: 300,
+            ..Default::default()
+        },
+        tvcd::VcdOptions {
+            ports: Some(vec![0]),
+            from_reset: true,
+            to: Some(250),
+            ..Default::default()
+        },
+    ];
+    for o in &windows {
+        let run = |above: u64| {
+            let mut out = Vec::new();
+            let s = tvcd::write_vcd_streaming_above(&mut reader(), o, &mut out, above).unwrap();
+            (out, s)
+        };
+        let (held, hs) = run(u64::MAX);
+        let (streamed, ss) = run(0);
+        assert_eq!(hs, ss, "{o:?}");
+        assert!(held == streamed, "{o:?}");
+        assert_eq!(held, vcd_text(o).0.into_bytes(), "{o:?}");
+    }
+}
+
 // ---- Perfetto -------------------------------------------------------------------------------
 
 fn perfetto_json(opts: &perfetto::PerfettoOptions) -> (String, perfetto::PerfettoStats) {

@@ -73,7 +73,8 @@ fn type_codes(names: &[String]) -> Result<Vec<u32>, ExportError> {
 /// The messages of the trace in `reader` that pass `opts`, in order of their start.
 ///
 /// # Errors
-/// An unreadable trace or an unknown type name.
+/// An unreadable trace, an unknown type name, a node the trace does not have, an empty
+/// list of nodes or ports, or a window that ends before it starts.
 pub fn messages<R: Read + Seek>(
     reader: &mut TraceReader<R>,
     opts: &ListOptions,

@@ -11,6 +11,12 @@
 //! with the recorded ones; the count of differences is written into the VCD's comments
 //! and returned (0 for every run at the reference quantum).
 //!
+//! Those counts come before the value changes, so a window whose changes would take
+//! more than [`STREAM_ABOVE_BYTES`] is re-run twice: first without edges for the counts,
+//! then streaming its changes to the output a stretch of cycles at a time; a smaller one
+//! is re-run once and its changes held until the head is written. The same bytes either
+//! way (`docs/tracing.md`, "Memory").
+//!
 //! # What the file holds (timescale 1 ns; a cycle is 40 ns, a model tick 10 ns)
 //! ```text
 //! node<N>                         one scope per node with a chosen port
@@ -56,6 +62,14 @@ const CHUNK_CYCLES: Cycle = 1 << 16;
 /// Cycles all the links are re-run over before the changes up to there are written: the
 /// VCD export holds one such stretch of changes, however long the window.
 const STREAM_CYCLES: Cycle = 1 << 12;
+
+/// Bytes of the window's value changes (estimated from its recorded words, handovers,
+/// actions and printer bytes) above which the export streams them rather than holding
+/// them: the memory the export takes for them at most, beside the recorded events.
+pub const STREAM_ABOVE_BYTES: u64 = 64 << 20;
+
+/// Bytes a held value change takes.
+const CHANGE_BYTES: u64 = std::mem::size_of::<(u64, u64, usize, Val)>() as u64;
 
 /// What to put into the VCD.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -122,8 +136,9 @@ pub struct VcdStats {
 /// Writes the VCD of the trace in `reader` to `out` (`ppds trace vcd`).
 ///
 /// # Errors
-/// An unreadable trace, a window that ends before it starts or is too long to model, a
-/// link whose recorded timing the model cannot run, or a failing `out`.
+/// An unreadable trace, a node the trace does not have or an empty list of nodes or
+/// ports, a window that ends before it starts or is too long to model, a link whose
+/// recorded timing the model cannot run (these name the file), or a failing `out`.
 pub fn write_vcd<R: Read + Seek, W: Write>(
     reader: &mut TraceReader<R>,
     opts: &VcdOptions,
@@ -139,16 +154,30 @@ pub fn write_vcd<R: Read + Seek, W: Write>(
     )?;
     super::check_window(&name, opts.from, opts.to)?;
     // What the window or the recorded timing makes impossible names the file.
-    write_vcd_of(reader, opts, out).map_err(|e| match e {
+    write_vcd_of(reader, opts, out, STREAM_ABOVE_BYTES).map_err(|e| match e {
         ExportError::Options(what) => ExportError::Options(format!("{name}: {what}")),
         e => e,
     })
+}
+
+/// [`write_vcd`], streaming whenever the window's changes would take more than
+/// `stream_above` bytes (for tests: 0 always streams, `u64::MAX` never). The same bytes
+/// either way.
+#[doc(hidden)]
+pub fn write_vcd_streaming_above<R: Read + Seek, W: Write>(
+    reader: &mut TraceReader<R>,
+    opts: &VcdOptions,
+    out: W,
+    stream_above: u64,
+) -> Result<VcdStats, ExportError> {
+    write_vcd_of(reader, opts, out, stream_above)
 }
 
 fn write_vcd_of<R: Read + Seek, W: Write>(
     reader: &mut TraceReader<R>,
     opts: &VcdOptions,
     out: W,
+    stream_above: u64,
 ) -> Result<VcdStats, ExportError> {
     let header = reader.header().clone();
     let selected = |a: &Attach| match *a {
@@ -279,8 +308,6 @@ fn write_vcd_of<R: Read + Seek, W: Write>(
         data: sheet.var(8, Val::Unknown),
     });
 
-    // Re-run each link once for its counts: the VCD's comments, which come before its
-    // changes, give them.
     let from_ns = from.saturating_mul(NS_PER_CYCLE);
     let end_ns = to.saturating_add(1).saturating_mul(NS_PER_CYCLE);
     let mut stats = VcdStats {
@@ -289,18 +316,116 @@ fn write_vcd_of<R: Read + Seek, W: Write>(
         links: Vec::new(),
         printer_bytes: 0,
     };
-    for (i, m) in models.iter().enumerate() {
-        stats
-            .links
-            .push(rerun_counts(m, &folds[i], timings[i], &header, to)?);
+    for (m, f) in models.iter().zip(&folds) {
+        check_replay_length(m.link, f.start, to)?;
     }
     if printer_vars.is_some() {
         printer.retain(|&(start, _, _, _)| start <= to);
         printer.sort_unstable();
         stats.printer_bytes = printer.len() as u64;
     }
+    // The VCD's comments, which come before its changes, give each link's counts of the
+    // re-run. A window with few changes is re-run once, its changes held until the counts
+    // are written; one with more is re-run once without edges for the counts, then again
+    // streaming its changes to the output (twice the model's time, a stretch's memory).
+    let estimate: u64 = folds
+        .iter()
+        .map(|f| {
+            let words = f
+                .recorded
+                .iter()
+                .filter(|e| matches!(e, LinkEvent::Word(_)))
+                .count() as u64;
+            let handovers = f.recorded.len() as u64 - words;
+            let actions = f.actions.iter().map(|a| a.len() as u64).sum::<u64>();
+            words * 24 + handovers * 6 + actions
+        })
+        .sum::<u64>()
+        .saturating_add(printer.len() as u64 * 6)
+        .saturating_mul(CHANGE_BYTES);
+    let stream_it = estimate > stream_above;
+    let mut counters = vec![Counter::default(); models.len()];
+    if stream_it {
+        for counted in count_links(&models, &folds, &timings, &header, to) {
+            stats.links.push(counted?);
+        }
+    }
+    let mut stream = Stream::new(&sheet, from_ns, end_ns);
+    let mut runs: Vec<Replay<'_>> = models
+        .iter()
+        .enumerate()
+        .map(|(i, m)| Replay::new(m, &folds[i], timings[i], &header, true))
+        .collect();
+    for (r, m) in runs.iter().zip(&models) {
+        r.initial(m, &header, &mut stream);
+    }
+    // The output, before (Err) and after (Ok) its head is written.
+    let mut sink: Result<vcd::Writer<W>, W> = Err(out);
+    if stream_it {
+        if let Err(o) = sink {
+            let (writer, defined) = write_head(o, &header, &stats, &models, &printer_vars, &sheet)?;
+            stream.defined = defined;
+            sink = Ok(writer);
+        }
+    }
+    // Every link, a stretch of cycles at a time; the changes up to each stretch's end go
+    // out as they come when streaming.
+    let mut printed = 0;
+    let mut next = runs.iter().map(|r| r.start).filter(|&s| s <= to).min();
+    while let Some(t) = next {
+        let stop = to.min(t.saturating_add(STREAM_CYCLES - 1));
+        for ((r, m), c) in runs.iter_mut().zip(&models).zip(&mut counters) {
+            if r.start <= stop {
+                r.stream_through(m, stop, to, &mut stream, (!stream_it).then_some(c));
+            }
+        }
+        if let Ok(w) = &mut sink {
+            let limit = stop.saturating_add(1).saturating_mul(NS_PER_CYCLE);
+            if let Some(p) = &printer_vars {
+                printed = printer_changes(&printer, printed, limit, p, &mut stream);
+            }
+            stream.flush(w, limit)?;
+        }
+        next = (stop < to).then_some(stop + 1);
+    }
+    let mut w = match sink {
+        Ok(w) => w,
+        Err(out) => {
+            stats.links = models
+                .iter()
+                .zip(&folds)
+                .zip(&timings)
+                .zip(&counters)
+                .map(|(((m, f), &t), c)| c.stats(m.link, f, t, to))
+                .collect();
+            let (writer, defined) =
+                write_head(out, &header, &stats, &models, &printer_vars, &sheet)?;
+            stream.defined = defined;
+            writer
+        }
+    };
+    if let Some(p) = &printer_vars {
+        printer_changes(&printer, printed, u64::MAX, p, &mut stream);
+    }
+    let written = stream.finish(&mut w)?;
+    for (s, n) in stats.links.iter_mut().zip(written.per_link(&models)) {
+        s.edges = n;
+    }
+    w.flush()?;
+    Ok(stats)
+}
 
-    // Write.
+/// Writes the VCD's head: version, comments (the run, each link's re-run), timescale and
+/// scopes. Returns the writer and which vars it defined.
+fn write_head<W: Write>(
+    out: W,
+    header: &TraceHeader,
+    stats: &VcdStats,
+    models: &[LinkVars],
+    printer_vars: &Option<PrinterVars>,
+    sheet: &Sheet,
+) -> std::io::Result<(vcd::Writer<W>, Vec<bool>)> {
+    let (from, to) = (stats.from, stats.to);
     let mut w = vcd::Writer::new(out);
     w.version(concat!("ppds trace vcd ", env!("CARGO_PKG_VERSION")))?;
     w.comment(&format!(
@@ -325,45 +450,9 @@ fn write_vcd_of<R: Read + Seek, W: Write>(
         ))?;
     }
     w.timescale(1, TimescaleUnit::NS)?;
-    let defined = define_scopes(&mut w, &header, &models, &printer_vars, &sheet)?;
+    let defined = define_scopes(&mut w, header, models, printer_vars, sheet)?;
     w.enddefinitions()?;
-
-    // Re-run every link again, all together a stretch of cycles at a time, writing the
-    // changes up to each stretch's end as they come: memory holds one stretch's changes.
-    let mut stream = Stream::new(&sheet, defined, from_ns, end_ns);
-    let mut runs: Vec<Replay<'_>> = models
-        .iter()
-        .enumerate()
-        .map(|(i, m)| Replay::new(m, &folds[i], timings[i], &header, true))
-        .collect();
-    for (r, m) in runs.iter().zip(&models) {
-        r.initial(m, &header, &mut stream);
-    }
-    let mut printed = 0;
-    let mut next = runs.iter().map(|r| r.start).filter(|&s| s <= to).min();
-    while let Some(t) = next {
-        let stop = to.min(t.saturating_add(STREAM_CYCLES - 1));
-        for (r, m) in runs.iter_mut().zip(&models) {
-            if r.start <= stop {
-                r.stream_through(m, stop, to, &mut stream);
-            }
-        }
-        let limit = stop.saturating_add(1).saturating_mul(NS_PER_CYCLE);
-        if let Some(p) = &printer_vars {
-            printed = printer_changes(&printer, printed, limit, p, &mut stream);
-        }
-        stream.flush(&mut w, limit)?;
-        next = (stop < to).then_some(stop + 1);
-    }
-    if let Some(p) = &printer_vars {
-        printer_changes(&printer, printed, u64::MAX, p, &mut stream);
-    }
-    let written = stream.finish(&mut w)?;
-    for (s, n) in stats.links.iter_mut().zip(written.per_link(&models)) {
-        s.edges = n;
-    }
-    w.flush()?;
-    Ok(stats)
+    Ok((w, defined))
 }
 
 /// Adds the changes of the printer-port bytes from `at` on that start before `limit_ns`
@@ -739,7 +828,14 @@ impl<'f> Replay<'f> {
     }
 
     /// Steps through `stop`, adding the line, level and token changes to `stream`.
-    fn stream_through(&mut self, m: &LinkVars, stop: Cycle, run_to: Cycle, stream: &mut Stream) {
+    fn stream_through(
+        &mut self,
+        m: &LinkVars,
+        stop: Cycle,
+        run_to: Cycle,
+        stream: &mut Stream,
+        counter: Option<&mut Counter>,
+    ) {
         // Level changes from the actions (at their cycle, before the link reacts), then
         // from the words.
         let mut level_changes: Vec<(Cycle, u8, End, usize, i64)> = Vec::new();
@@ -760,6 +856,11 @@ impl<'f> Replay<'f> {
                 Line::Data => (m.lines[4], Val::Num(value as u32)),
             };
             stream.change(tick.saturating_mul(NS_PER_TICK), v.0, v.1);
+        }
+        if let Some(c) = counter {
+            for ev in &events {
+                c.see(ev, self.fold, run_to);
+            }
         }
         let mut token_changes: Vec<(Cycle, End)> = Vec::new();
         for ev in events {
@@ -796,6 +897,95 @@ impl<'f> Replay<'f> {
     }
 }
 
+/// [`rerun_counts`] of every link, in link order, on as many threads as the machine has
+/// cores (the links are independent; the results do not depend on the threads).
+fn count_links(
+    models: &[LinkVars],
+    folds: &[Fold],
+    timings: &[LinkTiming],
+    header: &TraceHeader,
+    run_to: Cycle,
+) -> Vec<Result<LinkStats, ExportError>> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(models.len());
+    let count = |i: usize| rerun_counts(&models[i], &folds[i], timings[i], header, run_to);
+    if threads <= 1 {
+        return (0..models.len()).map(count).collect();
+    }
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut done: Vec<(usize, Result<LinkStats, ExportError>)> = std::thread::scope(|s| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        if i >= models.len() {
+                            break mine;
+                        }
+                        mine.push((i, count(i)));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    });
+    done.sort_by_key(|d| d.0);
+    done.into_iter().map(|d| d.1).collect()
+}
+
+/// Refuses to re-run a link over more than [`MAX_REPLAY_CYCLES`].
+fn check_replay_length(link: usize, start: Cycle, run_to: Cycle) -> Result<(), ExportError> {
+    if run_to >= start && run_to - start > MAX_REPLAY_CYCLES {
+        return Err(ExportError::Options(format!(
+            "link {link}: cycles {start} to {run_to} are too many to model edge by edge (more than {MAX_REPLAY_CYCLES}): choose a window with --from and --to"
+        )));
+    }
+    Ok(())
+}
+
+/// The re-run's events that complete by the window's end, position by position against
+/// the recorded ones.
+#[derive(Clone, Copy, Debug, Default)]
+struct Counter {
+    rerun: usize,
+    same: usize,
+    words: u64,
+}
+
+impl Counter {
+    fn see(&mut self, ev: &LinkEvent, f: &Fold, run_to: Cycle) {
+        if complete_of(ev) > run_to {
+            return;
+        }
+        if f.recorded.get(self.rerun) == Some(ev) {
+            self.same += 1;
+        }
+        self.rerun += 1;
+        self.words += matches!(ev, LinkEvent::Word(_)) as u64;
+    }
+
+    fn stats(&self, link: usize, f: &Fold, timing: LinkTiming, run_to: Cycle) -> LinkStats {
+        let recorded = f
+            .recorded
+            .iter()
+            .filter(|e| complete_of(e) <= run_to)
+            .count();
+        LinkStats {
+            link,
+            resumed_at: f.start,
+            timing,
+            edges: 0,
+            words: self.words,
+            mismatches: (self.rerun.max(recorded) - self.same) as u64,
+        }
+    }
+}
+
 /// Re-runs one link from its fold's start to `run_to` without its edges, and compares
 /// its words and handovers with the recorded ones.
 fn rerun_counts(
@@ -806,29 +996,15 @@ fn rerun_counts(
     run_to: Cycle,
 ) -> Result<LinkStats, ExportError> {
     let start = f.start;
-    if run_to >= start && run_to - start > MAX_REPLAY_CYCLES {
-        return Err(ExportError::Options(format!(
-            "link {}: cycles {start} to {run_to} are too many to model edge by edge (more than {MAX_REPLAY_CYCLES}): choose a window with --from and --to",
-            m.link
-        )));
-    }
+    check_replay_length(m.link, start, run_to)?;
     let mut r = Replay::new(m, f, timing, header, false);
-    // The re-run's events that complete by `run_to`, position by position against the
-    // recorded ones.
-    let (mut rerun, mut same, mut words) = (0usize, 0usize, 0u64);
+    let mut c = Counter::default();
     let mut t = start;
     if run_to >= start {
         loop {
             let stop = run_to.min(t.saturating_add(CHUNK_CYCLES - 1));
             for ev in r.step(stop, run_to, |_, _, _| {}) {
-                if complete_of(&ev) > run_to {
-                    continue;
-                }
-                if f.recorded.get(rerun) == Some(&ev) {
-                    same += 1;
-                }
-                rerun += 1;
-                words += matches!(ev, LinkEvent::Word(_)) as u64;
+                c.see(&ev, f, run_to);
             }
             if stop >= run_to {
                 break;
@@ -836,19 +1012,7 @@ fn rerun_counts(
             t = stop + 1;
         }
     }
-    let recorded = f
-        .recorded
-        .iter()
-        .filter(|e| complete_of(e) <= run_to)
-        .count();
-    Ok(LinkStats {
-        link: m.link,
-        resumed_at: start,
-        timing,
-        edges: 0,
-        words,
-        mismatches: (rerun.max(recorded) - same) as u64,
-    })
+    Ok(c.stats(m.link, f, timing, run_to))
 }
 
 fn complete_of(e: &LinkEvent) -> Cycle {
@@ -907,6 +1071,7 @@ impl Sheet {
 /// change to it there), only real changes, up to `end_ns`.
 struct Stream {
     widths: Vec<u32>,
+    /// Which vars the head defined (set once it is written).
     defined: Vec<bool>,
     cur: Vec<Val>,
     per_var: Vec<u64>,
@@ -920,12 +1085,12 @@ struct Stream {
 }
 
 impl Stream {
-    fn new(sheet: &Sheet, defined: Vec<bool>, from_ns: u64, end_ns: u64) -> Stream {
+    fn new(sheet: &Sheet, from_ns: u64, end_ns: u64) -> Stream {
         Stream {
+            defined: vec![false; sheet.vars.len()],
             widths: sheet.vars.iter().map(|v| v.0).collect(),
             cur: sheet.vars.iter().map(|v| v.1).collect(),
             per_var: vec![0; sheet.vars.len()],
-            defined,
             pending: Vec::new(),
             seq: 0,
             from_ns,
