@@ -224,6 +224,12 @@ pub enum SimError {
         /// Each blocked node and what it waits for.
         blocked: Vec<Blocked>,
     },
+    /// The run was asked to stop from outside (the user's Ctrl-C, through
+    /// `Network::set_stop`): what it produced so far is kept like after any other error.
+    Interrupted {
+        /// The scheduler's time when it noticed (the earliest pending activity).
+        time: Cycle,
+    },
     /// The network or a device was configured in a way that cannot run.
     Config(String),
 }
@@ -245,6 +251,9 @@ impl fmt::Display for SimError {
             } => {
                 at(f, node, time)?;
                 write!(f, ": firmware panicked: {message}")
+            }
+            SimError::Interrupted { time } => {
+                write!(f, "interrupted at cycle {time} ({:.3} µs)", micros(*time))
             }
             SimError::Runaway { node, time, limit } => {
                 at(f, node, time)?;

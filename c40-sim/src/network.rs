@@ -32,6 +32,8 @@ use corosensei::{Coroutine, CoroutineResult};
 use std::cell::RefCell;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::rc::Rc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// A firmware entry point: what one node runs from reset.
 ///
@@ -50,6 +52,7 @@ pub struct Network {
     world: Rc<RefCell<World>>,
     coroutines: Vec<Option<NodeCoroutine>>,
     stack_bytes: usize,
+    stop: Option<Arc<AtomicBool>>,
 }
 
 /// What a node ended as.
@@ -135,6 +138,7 @@ impl Network {
             world: Rc::new(RefCell::new(World::new(cfg))),
             coroutines: Vec::new(),
             stack_bytes,
+            stop: None,
         }
     }
 
@@ -322,6 +326,12 @@ impl Network {
         w.trace_header = Some(header);
     }
 
+    /// Stops the run, as [`SimError::Interrupted`], once `flag` is set (from another
+    /// thread or a signal handler); the outcome keeps everything, as after any error.
+    pub fn set_stop(&mut self, flag: Arc<AtomicBool>) {
+        self.stop = Some(flag);
+    }
+
     /// Runs until every node's firmware has returned, or an error stops the run.
     pub fn run(mut self) -> RunOutcome {
         {
@@ -344,6 +354,16 @@ impl Network {
                 let w = self.world.borrow();
                 (w.next_runnable(), w.events.peek_time())
             };
+            // Every step: a resumed node may run a whole quantum, so counting steps
+            // would not bound the host time before the flag is seen (one relaxed load).
+            if self
+                .stop
+                .as_ref()
+                .is_some_and(|f| f.load(Ordering::Relaxed))
+            {
+                let time = next.map_or(ev_time, |(_, t)| t.min(ev_time));
+                return Err(SimError::Interrupted { time });
+            }
             match next {
                 Some((_, t)) if ev_time <= t => self.process_event()?,
                 None if ev_time != NEVER => self.process_event()?,

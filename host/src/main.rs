@@ -448,6 +448,9 @@ impl RunArgs {
     }
 }
 
+/// The exit status of a run stopped by Ctrl-C (128 + SIGINT, as shells report it).
+const INTERRUPTED: i32 = 130;
+
 fn run_command(a: &RunArgs) -> ExitCode {
     let mut opts = a.options();
     let functional = opts.backend == Backend::Functional;
@@ -473,6 +476,24 @@ fn run_command(a: &RunArgs) -> ExitCode {
             a.out.display()
         );
     }
+    // Ctrl-C asks the run to stop (it keeps what it produced, as a failed run does); a
+    // second one quits at once. The handler runs on ctrlc's own thread.
+    // A SIGINT that comes within half a second of the first is the same interrupt sent
+    // twice (GNU `timeout -s INT` signals the process and then its group), not a second
+    // Ctrl-C.
+    let stop = run::StopFlag::default();
+    let flag = stop.0.clone();
+    let mut first: Option<std::time::Instant> = None;
+    let _ = ctrlc::set_handler(move || match first {
+        Some(t) if t.elapsed().as_secs_f64() > 0.5 => std::process::exit(INTERRUPTED),
+        Some(_) => {}
+        None => {
+            first = Some(std::time::Instant::now());
+            flag.store(true, std::sync::atomic::Ordering::Relaxed);
+            eprintln!("ppds: stopping: the frames so far, the report and the trace are kept (Ctrl-C again quits at once)");
+        }
+    });
+    opts.stop = Some(stop.clone());
     match run::run(&opts) {
         Ok(s) => {
             print!("{}", s.table());
@@ -483,7 +504,13 @@ fn run_command(a: &RunArgs) -> ExitCode {
         }
         Err(RunError::Failed(s)) => {
             print!("{}", s.table());
+            if let Some(j) = &opts.json {
+                eprintln!("ppds: report written to {}", j.display());
+            }
             eprintln!("ppds: error: {}", RunError::Failed(s));
+            if stop.is_set() {
+                return ExitCode::from(INTERRUPTED as u8);
+            }
             ExitCode::FAILURE
         }
         Err(e) => {

@@ -244,6 +244,27 @@ pub struct RunOptions {
     /// The page budget in words; `None`: [`DEFAULT_PAGE_WORDS`] (raised to the
     /// smallest page the scene allows).
     pub page_words: Option<u32>,
+    /// Set from outside (the CLI's Ctrl-C handler) to stop the run: it ends as a failed
+    /// run with [`c40_sim::SimError::Interrupted`], keeping its frames, report and trace.
+    pub stop: Option<StopFlag>,
+}
+
+/// A flag that asks a run to stop, shared with whoever sets it.
+#[derive(Clone, Debug, Default)]
+pub struct StopFlag(pub std::sync::Arc<std::sync::atomic::AtomicBool>);
+
+impl StopFlag {
+    /// Whether the run was asked to stop.
+    pub fn is_set(&self) -> bool {
+        self.0.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+/// Two flags are equal when they are the same flag.
+impl PartialEq for StopFlag {
+    fn eq(&self, other: &StopFlag) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0)
+    }
 }
 
 impl Default for RunOptions {
@@ -278,6 +299,7 @@ impl Default for RunOptions {
             check_against_full: false,
             vm: None,
             page_words: None,
+            stop: None,
         }
     }
 }
@@ -1648,6 +1670,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
                 writer,
                 json: opts.json.as_deref(),
                 scene_warnings,
+                stop: opts.stop.clone(),
             },
         );
     }
@@ -1730,6 +1753,9 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     );
 
     // Run.
+    if let Some(stop) = &opts.stop {
+        net.set_stop(stop.0.clone());
+    }
     let mut outcome = net.run();
     let mut pc_results = PcResults::default();
     let mut card_stats = Default::default();
@@ -1859,6 +1885,7 @@ struct FunctionalSetup<'a> {
     writer: Option<FrameWriter>,
     json: Option<&'a Path>,
     scene_warnings: Vec<String>,
+    stop: Option<StopFlag>,
 }
 
 /// The run on the functional backend: the same nodes, links and card with no time. The
@@ -1877,6 +1904,9 @@ fn run_functional<F: Firmware>(
         .map_err(|e| RunError::Setup(e.to_string()))?;
     net.attach_device(card_at.node, card_at.port.number(), Box::new(s.card))
         .map_err(|e| RunError::Setup(e.to_string()))?;
+    if let Some(stop) = &s.stop {
+        net.set_stop(stop.0.clone());
+    }
     let mut outcome = net.run();
     let mut pc_results = PcResults::default();
     let mut card_stats = card_stats_untimed(Default::default());

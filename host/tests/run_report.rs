@@ -354,6 +354,32 @@ fn a_run_whose_frames_cannot_be_written_fails_and_names_them() {
     let _ = std::fs::remove_file(&json);
 }
 
+/// A run asked to stop (the CLI's Ctrl-C sets `RunOptions::stop`) ends like a failed one:
+/// the error says it was interrupted, and the report is written, not ok.
+#[test]
+fn an_interrupted_run_keeps_its_report() {
+    let json = tmp("interrupted").with_extension("json");
+    let stop = run::StopFlag::default();
+    stop.0.store(true, std::sync::atomic::Ordering::Relaxed);
+    let mut o = opts(None);
+    o.frames = Some(3);
+    o.json = Some(json.clone());
+    o.stop = Some(stop);
+    let e = run::run_with(&o, &Fake { fail_after: None }).unwrap_err();
+    let RunError::Failed(s) = &e else {
+        panic!("{e}")
+    };
+    assert!(e.to_string().contains("interrupted at cycle"), "{e}");
+    assert!(!s.report.outcome.ok);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(v["outcome"]["error"]
+        .as_str()
+        .unwrap()
+        .starts_with("interrupted"));
+    let _ = std::fs::remove_file(&json);
+}
+
 #[test]
 fn bad_options_are_errors_before_anything_runs() {
     let f = Fake { fail_after: None };

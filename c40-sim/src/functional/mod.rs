@@ -635,6 +635,7 @@ pub struct FunctionalNetwork {
     slice: u64,
     stack_bytes: usize,
     call_limit: u64,
+    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// What crossed one link of a functional run.
@@ -688,6 +689,7 @@ impl FunctionalNetwork {
             slice: DEFAULT_SLICE,
             stack_bytes: 1 << 20,
             call_limit: u64::MAX,
+            stop: None,
         }
     }
 
@@ -856,6 +858,12 @@ impl FunctionalNetwork {
         id
     }
 
+    /// Stops the run, as [`SimError::Interrupted`], once `flag` is set (as
+    /// [`Network::set_stop`](crate::Network::set_stop)).
+    pub fn set_stop(&mut self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+        self.stop = Some(flag);
+    }
+
     /// Runs every node to completion, round-robin.
     pub fn run(mut self) -> FunctionalOutcome {
         let result = self.run_loop();
@@ -940,6 +948,14 @@ impl FunctionalNetwork {
         let mut blocked: Vec<Option<WaitCause>> = vec![None; n];
         let mut idle_rounds = 0u32;
         loop {
+            // Once a round (each node runs a slice): the untimed run has no clock.
+            if self
+                .stop
+                .as_ref()
+                .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
+            {
+                return Err(SimError::Interrupted { time: 0 });
+            }
             let mut alive = 0;
             let mut progressed = false;
             let moved_before = self.world.borrow().moved;
