@@ -177,7 +177,7 @@ struct RunArgs {
           value_parser = clap::value_parser!(u32).range(1..=127))]
     nodes: Option<u32>,
     /// Frames to render [default: 10 for the built-in scene, 1 for a scene file].
-    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=ppds_host::sweep::file::MAX_FRAMES as i64))]
     frames: Option<u32>,
     /// Image size, for example 640x480 [default: the scene's resolution].
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
