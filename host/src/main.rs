@@ -542,7 +542,10 @@ fn trace(cmd: &TraceCommand, partial: bool) -> Result<(), String> {
     };
     let mut reader = TraceReader::open(file).map_err(|e| e.to_string())?;
     reader.allow_unfinished(partial);
+    // A reader that went away (`ppds trace list F | head`) ends the export, not as an
+    // error: the empty message tells `trace_command` so.
     let err = |e: ExportError| match &e {
+        _ if e.is_broken_pipe() => String::new(),
         ExportError::Trace(t) if matches!(t.kind, TraceErrorKind::Truncated { .. }) => {
             format!("{e} (`--partial` reads it up to its last whole record)")
         }
@@ -569,7 +572,9 @@ fn trace(cmd: &TraceCommand, partial: bool) -> Result<(), String> {
             };
             let mut out = output(o)?;
             let stats = vcd::write_vcd(&mut reader, &opts, &mut out).map_err(err)?;
-            out.flush().map_err(|e| format!("writing the VCD: {e}"))?;
+            out.flush()
+                .or_else(quiet_pipe)
+                .map_err(|e| format!("writing the VCD: {e}"))?;
             if o.is_some() {
                 eprintln!(
                     "ppds: VCD of cycles {}–{}: {} links, {} printer-port bytes",
@@ -592,7 +597,9 @@ fn trace(cmd: &TraceCommand, partial: bool) -> Result<(), String> {
             };
             let mut out = output(o)?;
             let stats = perfetto::write_perfetto(&mut reader, &opts, &mut out).map_err(err)?;
-            out.flush().map_err(|e| format!("writing the JSON: {e}"))?;
+            out.flush()
+                .or_else(quiet_pipe)
+                .map_err(|e| format!("writing the JSON: {e}"))?;
             if o.is_some() {
                 eprintln!(
                     "ppds: {} trace events ({} slices, {} flows)",
@@ -603,7 +610,7 @@ fn trace(cmd: &TraceCommand, partial: bool) -> Result<(), String> {
         TraceCommand::Summary { .. } => {
             let mut out = output(&None)?;
             summary::write_summary(&mut reader, &mut out).map_err(err)?;
-            out.flush().map_err(|e| e.to_string())?;
+            out.flush().or_else(quiet_pipe).map_err(|e| e.to_string())?;
         }
         TraceCommand::List {
             node,
@@ -622,7 +629,7 @@ fn trace(cmd: &TraceCommand, partial: bool) -> Result<(), String> {
             };
             let mut out = output(&None)?;
             list::write_list(&mut reader, &opts, &mut out).map_err(err)?;
-            out.flush().map_err(|e| e.to_string())?;
+            out.flush().or_else(quiet_pipe).map_err(|e| e.to_string())?;
         }
     }
     if let Some(at) = reader.unfinished_at() {
@@ -635,9 +642,19 @@ fn trace(cmd: &TraceCommand, partial: bool) -> Result<(), String> {
     Ok(())
 }
 
+/// A broken pipe on flushing the output is the reader going away, not a failure.
+fn quiet_pipe(e: std::io::Error) -> std::io::Result<()> {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        Ok(())
+    } else {
+        Err(e)
+    }
+}
+
 fn trace_command(a: &TraceArgs) -> ExitCode {
     match trace(&a.command, a.partial) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is_empty() => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("ppds: error: {e}");
             ExitCode::FAILURE
