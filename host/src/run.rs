@@ -1464,9 +1464,36 @@ fn check_paths(opts: &RunOptions) -> Result<(), RunError> {
     Ok(())
 }
 
+/// A warning when `dir` holds frame files past this run's `frames` (from an earlier,
+/// longer run into the same directory): they are left alone, but must not be taken for
+/// this run's.
+fn stale_frames(dir: &Path, frames: u32) -> Option<String> {
+    let mut stale: Vec<u32> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().into_string().ok()?;
+            let k: u32 = name
+                .strip_prefix("frame-")?
+                .strip_suffix(".png")?
+                .parse()
+                .ok()?;
+            (k > frames).then_some(k)
+        })
+        .collect();
+    stale.sort_unstable();
+    let (first, last) = (*stale.first()?, *stale.last()?);
+    Some(format!(
+        "warning: {} holds {} frame file(s) from an earlier run ({} … {}); this run writes {frames} and leaves them",
+        dir.display(),
+        stale.len(),
+        crate::pc::program::frame_file_name(first),
+        crate::pc::program::frame_file_name(last)
+    ))
+}
+
 /// One run of `opts` (no comparison run).
 fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, RunError> {
-    let (mut scene, scene_name, scene_warnings) = load_scene(opts.scene.as_deref())?;
+    let (mut scene, scene_name, mut scene_warnings) = load_scene(opts.scene.as_deref())?;
     if opts.progress {
         for w in &scene_warnings {
             eprintln!("{w}");
@@ -1585,6 +1612,14 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     }
 
     // Outputs.
+    if let Some(dir) = &opts.out {
+        if let Some(w) = stale_frames(dir, frames) {
+            if opts.progress {
+                eprintln!("{w}");
+            }
+            scene_warnings.push(w);
+        }
+    }
     let writer = match &opts.out {
         Some(dir) => Some(FrameWriter::spawn(dir).map_err(RunError::Io)?),
         None => None,

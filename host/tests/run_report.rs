@@ -380,6 +380,33 @@ fn an_interrupted_run_keeps_its_report() {
     let _ = std::fs::remove_file(&json);
 }
 
+/// Frame files past this run's from an earlier, longer run into the same directory are
+/// named in a warning (and left alone).
+#[test]
+fn frames_of_an_earlier_longer_run_are_named() {
+    let out = tmp("stale");
+    std::fs::create_dir_all(&out).unwrap();
+    for k in 1..=5 {
+        std::fs::write(out.join(format!("frame-{k:04}.png")), b"old").unwrap();
+    }
+    let mut o = opts(Some(out.clone()));
+    o.frames = Some(2);
+    let s = run::run_with(&o, &Fake { fail_after: None }).unwrap();
+    let w: Vec<&String> = s
+        .scene_warnings
+        .iter()
+        .filter(|w| w.contains("earlier run"))
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", s.scene_warnings);
+    assert!(
+        w[0].contains("3 frame file(s)") && w[0].contains("frame-0003.png … frame-0005.png"),
+        "{}",
+        w[0]
+    );
+    assert_eq!(std::fs::read(out.join("frame-0005.png")).unwrap(), b"old");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn bad_options_are_errors_before_anything_runs() {
     let f = Fake { fail_after: None };
