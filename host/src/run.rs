@@ -1776,6 +1776,16 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
                 "printer-port-bytes-per-second".into(),
                 opts.printer_rate.to_string(),
             ),
+            // What makes two animations differ (a trace of one is not another's).
+            ("epsilon".into(), opts.epsilon.to_string()),
+            ("coherence".into(), opts.coherence.to_string()),
+            ("motion".into(), info.motion.clone()),
+            ("speed".into(), opts.speed.to_string()),
+            (
+                "moving".into(),
+                opts.moving.map_or("all".to_string(), |n| n.to_string()),
+            ),
+            ("vm".into(), info.vm.clone()),
         ],
         ..TraceHeader::default()
     };

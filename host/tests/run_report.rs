@@ -407,6 +407,34 @@ fn frames_of_an_earlier_longer_run_are_named() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// The trace's header names the settings that make two runs differ, animation included
+/// (found by the black-box test: traces of different animations looked alike).
+#[test]
+fn the_trace_header_names_the_animation() {
+    let trace = tmp("header").with_extension("trace");
+    let mut o = opts(None);
+    o.trace = Some(trace.clone());
+    o.speed = 5.0;
+    o.moving = Some(1);
+    run::run_with(&o, &Fake { fail_after: None }).unwrap();
+    let r = ppds_host::trace::TraceReader::open(&trace).unwrap();
+    let config = &r.header().config;
+    let get = |k: &str| {
+        config
+            .iter()
+            .find(|(key, _)| key == k)
+            .map(|(_, v)| v.as_str())
+    };
+    assert_eq!(get("speed"), Some("5"));
+    assert_eq!(get("moving"), Some("1"));
+    assert_eq!(get("coherence"), Some("false"));
+    assert_eq!(get("motion"), Some("random"));
+    assert_eq!(get("epsilon"), Some("0.0001"));
+    assert!(get("vm").is_some(), "{config:?}");
+    drop(r);
+    let _ = std::fs::remove_file(&trace);
+}
+
 #[test]
 fn bad_options_are_errors_before_anything_runs() {
     let f = Fake { fail_after: None };
