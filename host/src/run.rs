@@ -864,12 +864,77 @@ pub fn plan_vm<W: Scalar>(
     Ok(plan)
 }
 
+/// What the NFF reader accepts in f64 may be degenerate in the firmware's scalar: a
+/// radius of 1e-39 is 0 as a C40 or IEEE single, `from` and `at` 1e-8 apart coincide.
+/// The firmware would stop at run time ("sphere radius must be > 0" on some worker);
+/// here the same checks, in the same arithmetic on the values as the wire carries them
+/// (`ppds_raytrace::store_sphere`, `store_cone`, `Scene::set_view`), refuse the scene
+/// before the run, naming the object and the scalar.
+fn check_degenerate_in<W: Scalar>(scene: &Scene) -> Result<(), RunError> {
+    use ppds_raytrace::Vec3;
+    let v = |p: glam::DVec3| Vec3::new(stored::<W>(p.x), stored::<W>(p.y), stored::<W>(p.z));
+    let zero = W::zero();
+    let refuse = |what: String| {
+        Err(RunError::SceneLimit(format!(
+            "{what} in {} arithmetic (the firmware would refuse it at run time); use --scalar f64 or move the values apart",
+            W::NAME
+        )))
+    };
+    let c = &scene.camera;
+    let view = v(c.at) - v(c.from);
+    if !(view.length() > zero) {
+        return refuse(format!(
+            "the view's from {} and at {} coincide",
+            c.from, c.at
+        ));
+    }
+    if !(view.normalize().cross(v(c.up)).length() > zero) {
+        return refuse(format!(
+            "the view's up {} is zero or parallel to the view direction",
+            c.up
+        ));
+    }
+    for o in &scene.objects {
+        match &o.shape {
+            Shape::Sphere { radius, .. } if !(stored::<W>(*radius) > zero) => {
+                return refuse(format!(
+                    "object {} (a sphere) has radius {radius:e}, which is 0",
+                    o.id
+                ));
+            }
+            Shape::Cone {
+                base,
+                base_radius,
+                apex,
+                apex_radius,
+            } => {
+                let (rb, ra) = (stored::<W>(*base_radius), stored::<W>(*apex_radius));
+                if !(rb > zero || ra > zero) {
+                    return refuse(format!(
+                        "object {} (a cone) has radii {base_radius:e} and {apex_radius:e}, both 0",
+                        o.id
+                    ));
+                }
+                if !((v(*apex) - v(*base)).length() > zero) {
+                    return refuse(format!(
+                        "object {} (a cone) has its base {base} and apex {apex} at one point",
+                        o.id
+                    ));
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// The scene against the root's buffers: lights, surfaces, and the largest object
 /// message (`ppds_root::MAX_LIGHTS`, `MAX_SURFACES`, `MAX_OBJECT_WORDS`).
 ///
 /// # Errors
 /// The first limit the scene passes, naming the object.
 pub fn check_root_limits<W: Scalar>(scene: &Scene) -> Result<(), RunError> {
+    check_degenerate_in::<W>(scene)?;
     let w = W::WORDS as u64;
     if scene.lights.len() as u64 > ppds_root::MAX_LIGHTS as u64 {
         return Err(RunError::SceneLimit(format!(

@@ -620,6 +620,60 @@ fn an_image_whose_tiles_are_wider_than_a_block_is_refused_before_the_run() {
     run::check_tile_widths(&scene, &tiles).unwrap();
 }
 
+/// Values the NFF reader takes in f64 but the firmware's scalar makes degenerate are
+/// refused before the run, naming the object and the scalar, by the firmware's own
+/// checks in its own arithmetic (found by the black-box test: they stopped a worker at
+/// run time). A radius of 1e-39 is 0 as a C40 float but an f32 denormal, which the
+/// firmware takes: the check follows the arithmetic, not a threshold.
+#[test]
+fn a_scene_degenerate_in_the_firmware_scalar_is_refused_before_the_run() {
+    let scene = |view: &str, object: &str| {
+        let text = format!(
+            "v\nfrom 0 0 10\nat {view}\nup 0 1 0\nangle 40\nhither 1\nresolution 32 24\n\
+             b 0 0 0\nl 2 2 5\nf 1 0 0 1 0 0 0 1\n{object}\n"
+        );
+        ppds_host::nff::parse_str(&text, "d.nff").unwrap().scene
+    };
+    let tiny = scene("0 0 0", "s 0 0 0 1e-39");
+    let e = run::check_root_limits::<c40::F40>(&tiny)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("object 1 (a sphere) has radius 1e-39") && e.contains("c40 arithmetic"),
+        "{e}"
+    );
+    run::check_root_limits::<f32>(&tiny).unwrap();
+    run::check_root_limits::<f64>(&tiny).unwrap();
+    let close = scene("0 0 9.99999999", "s 0 0 0 1");
+    for e in [
+        run::check_root_limits::<c40::F40>(&close)
+            .unwrap_err()
+            .to_string(),
+        run::check_root_limits::<f32>(&close)
+            .unwrap_err()
+            .to_string(),
+    ] {
+        assert!(
+            e.contains("from [0, 0, 10] and at [0, 0, 9.99999999] coincide"),
+            "{e}"
+        );
+    }
+    run::check_root_limits::<f64>(&close).unwrap();
+    let flat = scene("0 0 0", "c\n0 0 0 1e-39\n0 0 1 1e-39");
+    let e = run::check_root_limits::<c40::F40>(&flat)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("(a cone) has radii 1e-39 and 1e-39, both 0"),
+        "{e}"
+    );
+    let point = scene("0 0 0", "c\n0 0 0 1\n0 0 1e-39 0");
+    let e = run::check_root_limits::<c40::F40>(&point)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("(a cone) has its base"), "{e}");
+}
+
 #[test]
 fn a_polygon_too_large_for_the_root_is_refused_before_the_run() {
     // The root keeps each object message from the PC in a 260-word ring slot (kind,
