@@ -494,8 +494,18 @@ fn run_command(a: &RunArgs) -> ExitCode {
         }
     });
     opts.stop = Some(stop.clone());
+    // -q drops the progress lines, not the warnings: the run printed these at its start
+    // only when it showed progress.
+    let warn = |s: &run::RunSummary| {
+        if a.quiet {
+            for w in &s.scene_warnings {
+                eprintln!("{w}");
+            }
+        }
+    };
     match run::run(&opts) {
         Ok(s) => {
+            warn(&s);
             print!("{}", s.table());
             if let Some(j) = &opts.json {
                 eprintln!("ppds: report written to {}", j.display());
@@ -503,6 +513,7 @@ fn run_command(a: &RunArgs) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(RunError::Failed(s)) => {
+            warn(&s);
             print!("{}", s.table());
             if let Some(j) = &opts.json {
                 eprintln!("ppds: report written to {}", j.display());
