@@ -889,7 +889,7 @@ impl<'a> Parser<'a> {
                 ent.line,
                 ErrorKind::OutOfRange {
                     entity: ent.clone(),
-                    what: "both radii".into(),
+                    what: "each radius".into(),
                     value: "0".into(),
                     reason: "at least one radius must be > 0".into(),
                 },

@@ -315,7 +315,7 @@ fn error_out_of_range() {
         ("s 0 0 0 0\n", "radius"),
         ("s 0 0 0 -1\n", "radius"),
         ("c\n0 0 0 -1\n0 1 0 1\n", "base radius"),
-        ("c\n0 0 0 0\n0 1 0 0\n", "both radii"),
+        ("c\n0 0 0 0\n0 1 0 0\n", "each radius"),
         ("f 1 1 1 1 0 0 0 0\n", "ior"),
         ("f 1 1 1 -1 0 0 0 1\n", "Kd"),
         ("f 1 -1 1 1 0 0 0 1\n", "colour"),
