@@ -228,6 +228,9 @@ pub fn parse_str(text: &str, file: &str) -> Result<Parsed, NffError> {
 
 /// Parses NFF bytes (any bytes: tokens that are not ASCII are reported, never trusted).
 pub fn parse_bytes(bytes: &[u8], file: &str) -> Result<Parsed, NffError> {
+    // A UTF-8 byte-order mark (what some editors put first) is not a token: without
+    // this the first keyword reads as an unknown one with an invisible character.
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     Parser::new(bytes, file).run()
 }
 

@@ -602,3 +602,12 @@ fn the_valid_fuzz_seed_is_valid() {
     let p = ok(VALID);
     assert_eq!(p.scene.objects.len(), 4);
 }
+
+#[test]
+fn a_utf8_byte_order_mark_is_not_a_keyword() {
+    let text = "v\nfrom 0 0 10\nat 0 0 0\nup 0 1 0\nangle 30\nresolution 64 48\ns 0 0 0 1\n";
+    let with_bom = [b"\xEF\xBB\xBF".as_slice(), text.as_bytes()].concat();
+    let a = ppds_host::nff::parse_bytes(&with_bom, "bom.nff").unwrap();
+    let b = ppds_host::nff::parse_str(text, "bom.nff").unwrap();
+    assert_eq!(a.scene, b.scene);
+}
