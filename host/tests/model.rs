@@ -117,6 +117,19 @@ fn equation_5_recovers_s_as_footnote_13_does() {
     // Frame 1 is not counted (footnote 12) unless asked.
     let f1 = model::fit(&runs, &split, "", FitOptions { from_frame: 1 });
     assert_eq!(f1.eq5.n, 8);
+    // Training on every run leaves nothing to test on: the table says so instead of a
+    // perfect 0.0 % (found by the black-box test).
+    let all = model::fit(
+        &runs,
+        &Split::parse("workers=1-8").unwrap(),
+        "workers=1-8",
+        FitOptions::default(),
+    );
+    assert_eq!(all.test_errors.0.n, 0);
+    let table = all.table();
+    let held_out = &table[table.find("held-out frames").unwrap()..];
+    assert!(held_out.contains("none: no frames"), "{held_out}");
+    assert!(!held_out.contains("median |error|"), "{held_out}");
 }
 
 #[test]

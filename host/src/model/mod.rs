@@ -1024,6 +1024,11 @@ impl Fit {
                 "\n{name} (frames ≥ {}, P > 1, {} frames):",
                 self.options.from_frame, a.n
             );
+            if a.n == 0 {
+                // No frame to test on: no error to report (not a perfect 0.0 %).
+                let _ = writeln!(s, "  none: no frames to measure the error on");
+                return;
+            }
             for (m, x) in [("Equation 5", a), ("resource", b)] {
                 let _ = writeln!(
                     s,
