@@ -23,9 +23,10 @@ pub enum ModelCommand {
         /// Result files or directories of them (from `ppds sweep`).
         #[arg(required = true, value_name = "RESULTS")]
         results: Vec<PathBuf>,
-        /// Which runs to fit on: KEY=VALUES clauses joined by `;` (keys seed, workers,
-        /// speed, frames, topology, scene, size); the others are held out.
-        #[arg(long, value_name = "RULE", default_value = "seed=0")]
+        /// Which runs to fit on (the help is formatted from the rule parser's own keys,
+        /// `model::KEYS`, so it cannot leave one out again).
+        #[arg(long, value_name = "RULE", default_value = "seed=0",
+              help = format!("Which runs to fit on: KEY=VALUES clauses joined by `;` (keys {}); the others are held out", super::KEYS.join(", ")))]
         train: String,
         /// Write the fit (parameters, errors, every frame's residual) as JSON.
         #[arg(long, value_name = "FILE")]

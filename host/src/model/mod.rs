@@ -809,7 +809,8 @@ pub struct Split {
     clauses: Vec<(String, Vec<String>)>,
 }
 
-const KEYS: [&str; 9] = [
+/// The keys of a `--train` rule.
+pub(crate) const KEYS: [&str; 9] = [
     "seed",
     "workers",
     "speed",
