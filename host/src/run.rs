@@ -870,6 +870,8 @@ pub fn plan_vm<W: Scalar>(
 /// here the same checks, in the same arithmetic on the values as the wire carries them
 /// (`ppds_raytrace::store_sphere`, `store_cone`, `Scene::set_view`), refuse the scene
 /// before the run, naming the object and the scalar.
+// `!(x > 0)` as the firmware writes it: a NaN is degenerate too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn check_degenerate_in<W: Scalar>(scene: &Scene) -> Result<(), RunError> {
     use ppds_raytrace::Vec3;
     let v = |p: glam::DVec3| Vec3::new(stored::<W>(p.x), stored::<W>(p.y), stored::<W>(p.z));
