@@ -494,10 +494,10 @@ fn run_command(a: &RunArgs) -> ExitCode {
         }
     });
     opts.stop = Some(stop.clone());
-    // -q drops the progress lines, not the warnings: the run printed these at its start
-    // only when it showed progress.
+    // -q drops the progress lines, not the warnings: the run prints these at its start
+    // only when it shows progress (not with -q, nor on the functional backend).
     let warn = |s: &run::RunSummary| {
-        if a.quiet {
+        if !opts.progress {
             for w in &s.scene_warnings {
                 eprintln!("{w}");
             }

@@ -313,7 +313,8 @@ pub struct RunSummary {
     pub frames: Vec<Frame>,
     /// The PNG files written.
     pub written: Written,
-    /// Warnings from reading the scene.
+    /// Warnings from reading the scene, and about the output directory (frame files an
+    /// earlier, longer run left there).
     pub scene_warnings: Vec<String>,
 }
 
