@@ -43,6 +43,9 @@ pub(crate) struct LinkSlot {
     pub scheduled: Cycle,
     /// The link's words and handovers, when the run keeps them.
     pub retained: Vec<LinkEvent>,
+    /// The link's [revision](WordLink::revision) when `after_link_change` last ran:
+    /// while it is current, the wake-ups and the step queued for the link are too.
+    pub seen: u64,
 }
 
 impl World {
@@ -69,6 +72,8 @@ impl World {
             ends: [a, b],
             scheduled: NEVER,
             retained: Vec::new(),
+            // Not current: the first settle looks at the link.
+            seen: u64::MAX,
         });
         id
     }
@@ -174,7 +179,7 @@ impl World {
             }
         }
         if limit == 0 {
-            self.after_link_change(l);
+            self.after_link_change_if_new(l);
             return;
         }
         let mut through = if limit == NEVER { NEVER } else { limit - 1 };
@@ -199,7 +204,35 @@ impl World {
                 }
             }
         }
-        self.after_link_change(l);
+        self.after_link_change_if_new(l);
+    }
+
+    /// [`after_link_change`](Self::after_link_change), unless the link has not changed
+    /// since it last ran (its [revision](WordLink::revision) is the one it saw) and its
+    /// queued step has not been used up ([`link_step`](Self::link_step)).
+    ///
+    /// Most settles find nothing to process (69 % of them on thesis-20, 160×120,
+    /// measured 2026-12-15), and `after_link_change` derives everything it queues from
+    /// the link's state: a link step at its next activity, and wake-ups at the times its
+    /// projections (`input_ready_at`, `output_room_at`) give, each only if earlier than
+    /// one already queued. A waiter that appears later needs no second look: a CPU that
+    /// starts to wait takes its deadline from the same projections (`port_ready_at`), a
+    /// stalled DMA coprocessor publishes its next cycle from them (`Dma::next_action`),
+    /// and a device is re-scheduled from them after each run (`schedule_device`). So a
+    /// repeat on an unchanged link queued only events that something else superseded
+    /// before they could act: a DMA step pushed while its coprocessor was being served,
+    /// replaced by what the coprocessor published at the end, and a device run queued
+    /// again for the same cycle. Those did move the resume limits of nodes that run
+    /// ahead by the quantum (the earliest queued event bounds them): on the 3×3 grid at
+    /// its quantum of 500 (thesis-20, 64×48, 2 coherent frames) the frame times stayed
+    /// the same and the nodes' compute, wait and interrupt times moved by up to 600
+    /// cycles. At quantum 0 there, and on every PPDS run compared, the runs are
+    /// identical (`docs/results.md`).
+    #[inline]
+    fn after_link_change_if_new(&mut self, l: usize) {
+        if self.links[l].link.revision() != self.links[l].seen {
+            self.after_link_change(l);
+        }
     }
 
     /// When the participant at `end` of link `l` (a waiting CPU, a stalled DMA channel,
@@ -336,6 +369,7 @@ impl World {
             self.links[l].scheduled = next + 1;
             self.events.push(next + 1, Event::LinkStep { link: l });
         }
+        self.links[l].seen = self.links[l].link.revision();
     }
 
     /// A LinkStep event at `time`: process the link through `time − 1` (everyone is at
@@ -345,6 +379,9 @@ impl World {
             return;
         }
         self.links[l].scheduled = NEVER;
+        // The step it queued is used up: whatever settling finds, the next one must be
+        // queued again.
+        self.links[l].seen = u64::MAX;
         self.settle_link(l, None);
     }
 

@@ -350,3 +350,108 @@ fn a_flow_controlled_dma_pipeline_has_the_same_timing_at_every_quantum() {
         assert_eq!(run(q), reference, "quantum {q}");
     }
 }
+
+/// The same pipeline, timed word by word, with both CPUs in IDLE (as the ray tracer's root
+/// waits while it forwards): a stalled channel goes on at the cycle its FIFO changes, not
+/// when something else next happens on the machine. Once the chain is full, each word the
+/// device takes frees a place in every FIFO upstream, one after the other: node 1's output
+/// FIFO, so its channel writes the word it holds and reads the next from port 3, so a word
+/// from node 0 completes into that FIFO a fixed few cycles after the device's read. A
+/// channel woken late (by a later link change than the one that gave it room) makes that
+/// delay grow towards the device's period.
+#[test]
+fn a_stalled_channel_goes_on_at_the_cycle_its_fifo_has_room() {
+    let words = 60u32;
+    let period = 600;
+    let run = |q: u64| {
+        let mut net = Network::new(SimConfig::default().with_quantum(q));
+        // Both CPUs wait in IDLE for their channel's DMAINT0 (as the ray tracer's root
+        // does while it forwards): nothing else on the machine looks at the links.
+        net.add_node_with(core(), move |m| {
+            let src = LOCAL_SRAM_BASE + 0x1000;
+            for i in 0..words {
+                m.write(src + i, 0xC000 + i);
+            }
+            m.set_ivtp(LOCAL_SRAM_BASE + 0x200);
+            m.install_handler(Interrupt::DmaInt(0).vector(), on_dmaint0);
+            m.set_iie(Iie(1 << 25)); // EDMAINT0
+            m.write(reg(0, DmaReg::Source), src);
+            m.write(reg(0, DmaReg::SourceIndex), 1);
+            m.write(reg(0, DmaReg::Destination), output_fifo(0));
+            m.write(reg(0, DmaReg::DestinationIndex), 0);
+            m.write(reg(0, DmaReg::Count), words);
+            let c = ctrl::set(
+                ctrl::set(ctrl::TCC, ctrl::TRANSFER_MODE, 0b01),
+                ctrl::START,
+                ctrl::start::RUN,
+            );
+            m.write(reg(0, DmaReg::Control), c);
+            m.idle();
+        });
+        net.add_node_with(core(), move |m| {
+            m.set_ivtp(LOCAL_SRAM_BASE + 0x200);
+            m.install_handler(Interrupt::DmaInt(0).vector(), on_dmaint0);
+            m.set_iie(Iie(1 << 25));
+            m.write(reg(0, DmaReg::Source), input_fifo(3));
+            m.write(reg(0, DmaReg::SourceIndex), 0);
+            m.write(reg(0, DmaReg::Destination), output_fifo(4));
+            m.write(reg(0, DmaReg::DestinationIndex), 0);
+            m.write(reg(0, DmaReg::Count), words);
+            let c = ctrl::set(
+                ctrl::set(ctrl::TCC, ctrl::TRANSFER_MODE, 0b01),
+                ctrl::START,
+                ctrl::start::RUN,
+            );
+            m.write(reg(0, DmaReg::Control), c);
+            m.idle();
+        });
+        let upstream = net.connect((0, 0), (1, 3), LinkTiming::default()).unwrap();
+        net.attach_device(
+            1,
+            4,
+            Box::new(SlowReader {
+                period,
+                got: vec![],
+            }),
+        )
+        .unwrap();
+        let mut out = net.run();
+        out.result.unwrap();
+        let arrivals: Vec<u64> = out.links[upstream].words().map(|w| w.complete).collect();
+        let dev = out.devices[0]
+            .as_any()
+            .downcast_mut::<SlowReader>()
+            .unwrap();
+        let reads: Vec<u64> = dev.got.iter().map(|&(t, _)| t).collect();
+        (reads, arrivals)
+    };
+    let w = LinkTiming::default().word_cycles;
+    for q in [0, 5, 2_000] {
+        let (reads, arrivals) = run(q);
+        assert_eq!(reads.len(), words as usize, "quantum {q}");
+        assert_eq!(arrivals.len(), words as usize, "quantum {q}");
+        // Once the chain is full (from word 30 on), each upstream word is let in by the
+        // device's latest read before it.
+        let delays: Vec<u64> = arrivals[30..]
+            .iter()
+            .map(|&a| {
+                let r = reads
+                    .iter()
+                    .rev()
+                    .find(|&&r| r <= a)
+                    .expect("a read before");
+                a - r
+            })
+            .collect();
+        assert!(
+            delays.iter().all(|&d| d == delays[0]),
+            "quantum {q}: delays from a read to the upstream arrival it allows: {delays:?}"
+        );
+        assert!(
+            delays[0] < 4 * w,
+            "quantum {q}: an upstream word arrives {} cycles after the read that made room \
+             (word time {w})",
+            delays[0]
+        );
+    }
+}

@@ -71,6 +71,10 @@ pub struct WordLink {
     late: u64,
     /// Cycle of the last word completion.
     last_change: Option<Cycle>,
+    /// Counts the changes to the link's state: each processed cycle and each submitted
+    /// action. Nothing else changes what the link knows, so an unchanged revision tells
+    /// the scheduler that its wake-ups and steps for this link are still up to date.
+    revision: u64,
 }
 
 impl WordLink {
@@ -86,6 +90,7 @@ impl WordLink {
             events: Vec::new(),
             late: 0,
             last_change: None,
+            revision: 0,
         }
     }
 
@@ -130,6 +135,7 @@ impl WordLink {
         } else {
             t
         };
+        self.revision += 1;
         let s = &mut self.ends[end.index()];
         match action {
             Action::Write(_) => s.pending_writes += 1,
@@ -244,6 +250,7 @@ impl WordLink {
     /// One cycle: actions, completion, handover end, CREQ, the owner's decision, the
     /// receiver's acknowledgement — in that order (the order of the module docs).
     fn step(&mut self, t: Cycle) {
+        self.revision += 1;
         for e in [End::A, End::B] {
             while let Some(&(at, a)) = self.ends[e.index()].pending.front() {
                 if at > t {
@@ -451,6 +458,13 @@ impl WordLink {
             }
             _ => None,
         }
+    }
+
+    /// The link's revision: it changes whenever the link's state does (a processed
+    /// cycle, a submitted action), and only then.
+    #[inline]
+    pub fn revision(&self) -> u64 {
+        self.revision
     }
 
     /// The cycle of the last word completion processed.
