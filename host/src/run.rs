@@ -519,7 +519,7 @@ pub trait Firmware {
         Ok(VmPlan::whole("this firmware has no other"))
     }
 
-    /// [`Firmware::preflight`] with the run's virtual memory.
+    /// [`Firmware::preflight`] with the run's virtual memory and frames.
     ///
     /// # Errors
     /// As [`Firmware::preflight`].
@@ -528,8 +528,9 @@ pub trait Firmware {
         scene: &Scene,
         topology: &Topology,
         vm: &VmPlan,
+        frames: Frames,
     ) -> Result<(), RunError> {
-        let _ = vm;
+        let _ = (vm, frames);
         self.preflight(scene, topology)
     }
 }
@@ -719,7 +720,7 @@ impl<T: Scalar> Firmware for Thesis<T> {
     }
 
     fn preflight(&self, scene: &Scene, topology: &Topology) -> Result<(), RunError> {
-        self.preflight_vm(scene, topology, &VmPlan::whole("the default"))
+        self.preflight_vm(scene, topology, &VmPlan::whole("the default"), Frames::One)
     }
 
     fn plan_vm(
@@ -736,11 +737,12 @@ impl<T: Scalar> Firmware for Thesis<T> {
         scene: &Scene,
         topology: &Topology,
         vm: &VmPlan,
+        frames: Frames,
     ) -> Result<(), RunError> {
         check_root_limits::<T>(scene)?;
         let tiles = partition::<T>(scene, topology);
         check_tile_widths(scene, &tiles)?;
-        for need in worker_memory_vm::<T>(scene, topology, &tiles, vm.page_words) {
+        for need in worker_memory_run::<T>(scene, topology, &tiles, vm.page_words, frames) {
             if !need.fits {
                 return Err(RunError::Memory(need.shortfall()));
             }
@@ -1024,17 +1026,33 @@ pub struct WorkerNeed {
     /// Words of the page buffer (with pages: `ppds_node::layout::PAGE_BUF_HEADER` and
     /// the budget; 0 with whole memories).
     pub page_buffer_words: u64,
-    /// Words of the cache of remote memories or pages, once the hierarchy is built (of
-    /// a single frame: everything above the permanent memory, but the page buffer).
+    /// Words of the cache of remote memories or pages, once the hierarchy is built:
+    /// everything above the permanent memory but the page buffer and the animation
+    /// tables.
     pub cache_words: u64,
+    /// Words of the animation tables a run of more than one frame keeps for good
+    /// (`ppds_node::layout::anim_words` of the worker's net slots; 0 for one frame).
+    pub animation_words: u64,
+    /// The run has more than one frame: the page buffer and the animation tables are
+    /// taken from the permanent arena before the build, not laid over the object list
+    /// after it.
+    pub animated: bool,
     /// Whether it fits.
     pub fits: bool,
 }
 
 impl WorkerNeed {
     /// Words needed: the scene record, the stand-ins, the object list and the build's
-    /// peak.
+    /// peak (when animating, with the page buffer and the animation tables below it).
     pub fn needed(&self) -> u64 {
+        if self.animated {
+            return self.scene_words
+                + self.stand_in_words
+                + self.list_words.max(self.objects)
+                + self.page_buffer_words
+                + self.animation_words
+                + self.peak_words;
+        }
         (self.scene_words
             + self.stand_in_words
             + self.list_words.max(self.objects)
@@ -1054,11 +1072,20 @@ impl WorkerNeed {
             needed: self.needed(),
             available: self.available,
             detail: format!(
-                "scene record {} + stand-ins {} + object list {} + objects and hierarchy at the build's peak {} words; use more workers (--nodes) so that each holds a smaller part of the scene",
+                "scene record {} + stand-ins {} + object list {}{} + objects and hierarchy at the build's peak {} words; use more workers (--nodes) so that each holds a smaller part of the scene{}",
                 self.scene_words,
                 self.stand_in_words,
                 self.list_words.max(self.objects),
-                self.peak_words
+                if self.animated {
+                    format!(
+                        " + page buffer {} + animation tables {}",
+                        self.page_buffer_words, self.animation_words
+                    )
+                } else {
+                    String::new()
+                },
+                self.peak_words,
+                if self.animated { ", or render one frame" } else { "" }
             ),
         }
     }
@@ -1137,14 +1164,54 @@ pub fn worker_memory_on<W: Scalar>(
     worker_memory_vm::<W>(scene, topology, tiles, 0)
 }
 
-/// [`worker_memory_on`] with pages of `page_words` words (0: whole memories): the page
-/// buffer goes at the top of memory once the hierarchy is built, over the object list
-/// (`ppds_node`, a single frame).
+/// How many frames a run renders, as a worker's memory sees it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Frames {
+    /// One frame: nothing is kept for the next.
+    One,
+    /// More than one: each worker keeps the animation tables (and, with coherence, its
+    /// net table) for good.
+    Animated {
+        /// Motion picture coherence (the nets).
+        coherence: bool,
+    },
+}
+
+impl Frames {
+    /// The frames of a run of `frames` frames, with or without coherence.
+    pub fn of(frames: u32, coherence: bool) -> Frames {
+        if frames > 1 {
+            Frames::Animated { coherence }
+        } else {
+            Frames::One
+        }
+    }
+}
+
+/// [`worker_memory_on`] with pages of `page_words` words (0: whole memories), for one
+/// frame: the page buffer goes at the top of memory once the hierarchy is built, over
+/// the object list (`ppds_node`).
 pub fn worker_memory_vm<W: Scalar>(
     scene: &Scene,
     topology: &Topology,
     tiles: &Tiles,
     page_words: u32,
+) -> Vec<WorkerNeed> {
+    worker_memory_run::<W>(scene, topology, tiles, page_words, Frames::One)
+}
+
+/// [`worker_memory_vm`] for a run of `frames`. An animated worker first takes the page
+/// buffer (with pages) and its animation tables from the top of the permanent arena, for
+/// good, and builds its hierarchy in what is left (`ppds_node`, `Worker::run`; the net
+/// slots by the worker's own rule, `ppds_node::layout::animation_net_slots`). Objects
+/// that move into a worker's space in later frames are not foreseen: each frame may
+/// bring up to `MAX_XFER`, and a rebuild that runs out of memory stops the run then.
+pub fn worker_memory_run<W: Scalar>(
+    scene: &Scene,
+    topology: &Topology,
+    tiles: &Tiles,
+    page_words: u32,
+    frames: Frames,
 ) -> Vec<WorkerNeed> {
     use ppds_raytrace::footprint::{footprint, scene_words, ShapeSize};
     let n = topology.node_count();
@@ -1194,11 +1261,23 @@ pub fn worker_memory_vm<W: Scalar>(
             } else {
                 (ppds_node::layout::PAGE_BUF_HEADER + page_words) as u64
             };
-            let after = rest.saturating_sub(f.permanent());
-            let fits = sw + stand_ins <= available
-                && f.objects <= list
-                && f.peak() <= perm
-                && page_buffer <= after;
+            let (animated, animation, fits, cache) = match frames {
+                Frames::One => {
+                    let after = rest.saturating_sub(f.permanent());
+                    let fits = f.peak() <= perm && page_buffer <= after;
+                    (false, 0, fits, after.saturating_sub(page_buffer))
+                }
+                Frames::Animated { coherence } => {
+                    let free = perm.saturating_sub(page_buffer);
+                    let slots =
+                        ppds_node::layout::animation_net_slots(coherence, f.objects, free, w);
+                    let animation = ppds_node::layout::anim_words(slots) as u64;
+                    let below = free.saturating_sub(animation);
+                    let fits = page_buffer + animation <= perm && f.peak() <= below;
+                    (true, animation, fits, below.saturating_sub(f.permanent()))
+                }
+            };
+            let fits = fits && sw + stand_ins <= available && f.objects <= list;
             WorkerNeed {
                 node,
                 objects: f.objects,
@@ -1209,7 +1288,9 @@ pub fn worker_memory_vm<W: Scalar>(
                 permanent_words: f.permanent(),
                 available,
                 page_buffer_words: page_buffer,
-                cache_words: after.saturating_sub(page_buffer),
+                cache_words: cache,
+                animation_words: animation,
+                animated,
                 fits,
             }
         })
@@ -1674,7 +1755,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     )
     .map_err(RunError::Encode)?;
     let vm = firmware.plan_vm(&scene, &topology, opts)?;
-    firmware.preflight_vm(&scene, &topology, &vm)?;
+    firmware.preflight_vm(&scene, &topology, &vm, Frames::of(frames, opts.coherence))?;
     if opts.progress {
         eprintln!("ppds: virtual memory: {}", vm.describe());
     }

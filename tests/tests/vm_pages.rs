@@ -555,3 +555,120 @@ fn an_animation_with_pages_gives_the_frames_of_whole_memories() {
     }
     assert!(vm_figures(&p).0 > 0);
 }
+
+/// The thesis firmware without the PC's check before the run, to see what the workers do
+/// with what the check would refuse.
+struct Unchecked(run::Thesis<F40>);
+
+impl run::Firmware for Unchecked {
+    type Wire = F40;
+    fn add_node(
+        &self,
+        net: &mut c40_sim::Network,
+        cfg: ppds_protocol::NetConfig,
+        tiles: ppds_root::Tiles,
+    ) {
+        self.0.add_node(net, cfg, tiles)
+    }
+    fn add_functional_node(
+        &self,
+        net: &mut c40_sim::functional::FunctionalNetwork,
+        cfg: ppds_protocol::NetConfig,
+        tiles: ppds_root::Tiles,
+    ) -> Result<(), RunError> {
+        self.0.add_functional_node(net, cfg, tiles)
+    }
+    fn reserved_words(&self) -> (u32, u32) {
+        self.0.reserved_words()
+    }
+    fn add_node_vm(
+        &self,
+        net: &mut c40_sim::Network,
+        cfg: ppds_protocol::NetConfig,
+        tiles: ppds_root::Tiles,
+        vm: &run::VmPlan,
+    ) {
+        self.0.add_node_vm(net, cfg, tiles, vm)
+    }
+    fn add_functional_node_vm(
+        &self,
+        net: &mut c40_sim::functional::FunctionalNetwork,
+        cfg: ppds_protocol::NetConfig,
+        tiles: ppds_root::Tiles,
+        vm: &run::VmPlan,
+    ) -> Result<(), RunError> {
+        self.0.add_functional_node_vm(net, cfg, tiles, vm)
+    }
+    fn plan_vm(
+        &self,
+        scene: &ppds_host::scene::Scene,
+        topology: &c40_sim::topology::Topology,
+        opts: &RunOptions,
+    ) -> Result<run::VmPlan, RunError> {
+        self.0.plan_vm(scene, topology, opts)
+    }
+    fn preflight_vm(
+        &self,
+        _: &ppds_host::scene::Scene,
+        _: &c40_sim::topology::Topology,
+        _: &run::VmPlan,
+        _: run::Frames,
+    ) -> Result<(), RunError> {
+        Ok(())
+    }
+}
+
+/// An animated worker keeps its animation tables and page buffer for good and builds its
+/// hierarchy below them, so a share of balls-4 that fits one frame on the PPDS does not
+/// fit an animation. The check before the run says so, naming the worker the firmware
+/// itself stops on when the check is left out (found by running `ppds run balls-4.nff
+/// --frames 2`, which failed at run time: "the worker's memory is full").
+#[test]
+fn an_animation_that_a_worker_cannot_hold_is_refused_before_the_run() {
+    use run::Frames;
+    let ppds = topology::ppds();
+    let b4 = ppds_host::spd::balls(4).unwrap();
+    let tiles = run::partition::<F40>(&b4, &ppds);
+    let words = run::DEFAULT_PAGE_WORDS;
+    let one = run::worker_memory_run::<F40>(&b4, &ppds, &tiles, words, Frames::One);
+    assert!(one.iter().all(|n| n.fits && !n.animated), "{one:?}");
+    let anim = Frames::Animated { coherence: false };
+    let two = run::worker_memory_run::<F40>(&b4, &ppds, &tiles, words, anim);
+    let short: Vec<usize> = two.iter().filter(|n| !n.fits).map(|n| n.node).collect();
+    assert!(!short.is_empty(), "{two:?}");
+    for n in &two {
+        assert!(n.animated && n.animation_words > 0, "{n:?}");
+        assert_eq!(n.fits, n.needed() <= n.available, "{n:?}");
+    }
+    let opts = RunOptions {
+        scene: Some(balls_file(4)),
+        frames: Some(2),
+        size: Some((16, 12)),
+        progress: false,
+        ..RunOptions::default()
+    };
+    match run::run(&opts) {
+        Err(RunError::Memory(e)) => {
+            assert_eq!(e.node, short[0], "{e}");
+            let text = e.to_string();
+            assert!(text.contains("animation tables"), "{text}");
+            assert!(text.contains("or render one frame"), "{text}");
+        }
+        other => panic!(
+            "balls-4, 2 frames: {:?}",
+            other.map(|s| s.report.frames.len())
+        ),
+    }
+    // Without the check, the firmware runs out on that worker while it builds.
+    match run::run_with(&opts, &Unchecked(run::Thesis::new())) {
+        Err(e) => {
+            let text = e.to_string();
+            assert!(text.contains("the worker's memory is full"), "{text}");
+            assert!(text.contains(&format!("node {}", short[0])), "{text}");
+        }
+        Ok(s) => panic!(
+            "balls-4, 2 frames, unchecked: {} frames",
+            s.report.frames.len()
+        ),
+    }
+}

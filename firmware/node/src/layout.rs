@@ -182,6 +182,22 @@ pub const fn anim_words(net_slots: u32) -> u32 {
     MAX_MOVED * MOVED_ENTRY + MAX_XFER * XFER_SLOT + 2 * MAX_NETMAP + 2 * net_slots
 }
 
+/// The net-table slots a worker takes when it animates: [`NET_SLOTS`] with coherence,
+/// halved down to [`MIN_NET_SLOTS`] while the tables and a rebuild's hierarchy over
+/// `objects` and a frame's [`MAX_XFER`] arrivals would not fit `available` words of the
+/// permanent arena; 0 without coherence (no nets). One rule for the worker and for the
+/// PC's check before a run (`ppds_host::run::worker_memory_run`).
+pub const fn animation_net_slots(coherence: bool, objects: u64, available: u64, w: u32) -> u32 {
+    use ppds_raytrace::footprint::{build_scratch_words, hierarchy_words};
+    let n = objects + MAX_XFER as u64;
+    let need = hierarchy_words(n, w).1 + build_scratch_words(n, w);
+    let mut slots = if coherence { NET_SLOTS } else { 0 };
+    while slots > MIN_NET_SLOTS && anim_words(slots) as u64 + need > available {
+        slots /= 2;
+    }
+    slots
+}
+
 /// The animation tables at `base`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Anim {

@@ -168,15 +168,7 @@ impl<S: Scalar> Worker<S> {
             // The animation tables, for good at the top of the permanent arena: the
             // cache must stay below them (and below the object list, kept for the
             // rebuilds).
-            let need = ppds_raytrace::footprint::hierarchy_words(count as u64 + MAX_XFER as u64, w)
-                .1
-                + ppds_raytrace::footprint::build_scratch_words(count as u64 + MAX_XFER as u64, w);
-            let mut slots = if coherence { NET_SLOTS } else { 0 };
-            while slots > MIN_NET_SLOTS
-                && (anim_words(slots) as u64 + need) > perm.available() as u64
-            {
-                slots /= 2;
-            }
+            let slots = animation_net_slots(coherence, count as u64, perm.available() as u64, w);
             let base = match perm.alloc_scratch(anim_words(slots)) {
                 Ok(a) => a,
                 Err(e) => fail(m, Error::OutOfMemory(e)),
