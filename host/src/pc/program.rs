@@ -119,6 +119,9 @@ enum Rx {
     Skip { header: Header, left: u64 },
 }
 
+/// How often a long frame shows its progress (wall time).
+pub const PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(2);
+
 /// The PC program.
 pub struct PcProgram {
     cfg: PcConfig,
@@ -134,6 +137,8 @@ pub struct PcProgram {
     frame_pixels: u64,
     writer: Option<Sender<Frame>>,
     started: Instant,
+    /// When progress was last shown (a frame's end, or a line within a long frame).
+    shown: Instant,
     results: PcResults,
     /// `MOTION` messages, one per frame after the first (scripted motion).
     motion: Vec<Vec<u32>>,
@@ -160,6 +165,7 @@ impl PcProgram {
             frame_pixels: 0,
             writer,
             started: Instant::now(),
+            shown: Instant::now(),
             results: PcResults::default(),
             motion: Vec::new(),
         }
@@ -292,6 +298,28 @@ impl PcProgram {
         }
         self.frame_blocks += 1;
         self.frame_pixels += n;
+        self.progress_within_frame(now);
+    }
+
+    /// A frame that takes long (balls-4 at 640×480: minutes) shows how far it has got,
+    /// at most every [`PROGRESS_EVERY`] of wall time: the pixels received so far (of
+    /// the whole image: a coherent frame re-traces only part of it, so the share is an
+    /// upper bound on what is left there).
+    fn progress_within_frame(&mut self, now: Cycle) {
+        if !self.cfg.progress || self.shown.elapsed() < PROGRESS_EVERY {
+            return;
+        }
+        self.shown = Instant::now();
+        let frame = self.frames_done() + 1;
+        let all = self.cfg.width as u64 * self.cfg.height as u64;
+        let wall = self.started.elapsed().as_secs_f64();
+        eprintln!(
+            "ppds: frame {frame}/{}: {} of {all} pixels ({:.0} %) · emulated {:.3} s · wall {wall:.1} s",
+            self.cfg.frames,
+            self.frame_pixels,
+            100.0 * self.frame_pixels as f64 / all.max(1) as f64,
+            seconds(now),
+        );
     }
 
     fn frame_done(&mut self, p: &[u32], now: Cycle) {
@@ -348,6 +376,7 @@ impl PcProgram {
             }
         }
         if self.cfg.progress {
+            self.shown = Instant::now();
             let emu = seconds(now);
             let rate = if wall > 0.0 { emu / wall } else { 0.0 };
             eprintln!(
