@@ -448,9 +448,6 @@ impl RunArgs {
     }
 }
 
-/// The exit status of a run stopped by Ctrl-C (128 + SIGINT, as shells report it).
-const INTERRUPTED: i32 = 130;
-
 fn run_command(a: &RunArgs) -> ExitCode {
     let mut opts = a.options();
     let functional = opts.backend == Backend::Functional;
@@ -477,22 +474,8 @@ fn run_command(a: &RunArgs) -> ExitCode {
         );
     }
     // Ctrl-C asks the run to stop (it keeps what it produced, as a failed run does); a
-    // second one quits at once. The handler runs on ctrlc's own thread.
-    // A SIGINT that comes within half a second of the first is the same interrupt sent
-    // twice (GNU `timeout -s INT` signals the process and then its group), not a second
-    // Ctrl-C.
-    let stop = run::StopFlag::default();
-    let flag = stop.0.clone();
-    let mut first: Option<std::time::Instant> = None;
-    let _ = ctrlc::set_handler(move || match first {
-        Some(t) if t.elapsed().as_secs_f64() > 0.5 => std::process::exit(INTERRUPTED),
-        Some(_) => {}
-        None => {
-            first = Some(std::time::Instant::now());
-            flag.store(true, std::sync::atomic::Ordering::Relaxed);
-            eprintln!("ppds: stopping: the frames so far, the report and the trace are kept (Ctrl-C again quits at once)");
-        }
-    });
+    // second one quits at once.
+    let stop = run::StopFlag::on_ctrl_c("the frames so far, the report and the trace are kept");
     opts.stop = Some(stop.clone());
     // -q drops the progress lines, not the warnings: the run prints these at its start
     // only when it shows progress (not with -q, nor on the functional backend).
@@ -520,7 +503,7 @@ fn run_command(a: &RunArgs) -> ExitCode {
             }
             eprintln!("ppds: error: {}", RunError::Failed(s));
             if stop.is_set() {
-                return ExitCode::from(INTERRUPTED as u8);
+                return ExitCode::from(run::INTERRUPTED_EXIT);
             }
             ExitCode::FAILURE
         }

@@ -253,10 +253,38 @@ pub struct RunOptions {
 #[derive(Clone, Debug, Default)]
 pub struct StopFlag(pub std::sync::Arc<std::sync::atomic::AtomicBool>);
 
+/// The exit status of a command stopped by Ctrl-C (128 + SIGINT, as shells report it).
+pub const INTERRUPTED_EXIT: u8 = 130;
+
 impl StopFlag {
     /// Whether the run was asked to stop.
     pub fn is_set(&self) -> bool {
         self.0.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// A flag that Ctrl-C sets, for a command of the CLI: the first Ctrl-C sets it and
+    /// prints `what` (what the command keeps as it stops), a second quits at once with
+    /// [`INTERRUPTED_EXIT`]. A SIGINT that comes within half a second of the first is
+    /// the same interrupt sent twice (GNU `timeout -s INT` signals the process and then
+    /// its group), not a second Ctrl-C. The handler runs on the `ctrlc` crate's thread;
+    /// a process has one, so the first call installs it and later ones only get a flag
+    /// (that nothing sets).
+    pub fn on_ctrl_c(what: &'static str) -> StopFlag {
+        let stop = StopFlag::default();
+        let flag = stop.0.clone();
+        let mut first: Option<std::time::Instant> = None;
+        let _ = ctrlc::set_handler(move || match first {
+            Some(t) if t.elapsed().as_secs_f64() > 0.5 => {
+                std::process::exit(INTERRUPTED_EXIT as i32)
+            }
+            Some(_) => {}
+            None => {
+                first = Some(std::time::Instant::now());
+                flag.store(true, std::sync::atomic::Ordering::Relaxed);
+                eprintln!("ppds: stopping: {what} (Ctrl-C again quits at once)");
+            }
+        });
+        stop
     }
 }
 
@@ -266,6 +294,8 @@ impl PartialEq for StopFlag {
         std::sync::Arc::ptr_eq(&self.0, &other.0)
     }
 }
+
+impl Eq for StopFlag {}
 
 impl Default for RunOptions {
     fn default() -> Self {

@@ -143,6 +143,7 @@ trace = true
         skip_existing: false,
         keep_traces: false,
         progress: false,
+        stop: None,
     };
     let summary = sweep::run_sweep(&s, &opts).unwrap();
     assert_eq!(summary.runs.len(), 4);
@@ -405,6 +406,7 @@ fn trace_temporaries_go_and_stale_ones_too() {
         skip_existing: false,
         keep_traces: false,
         progress: false,
+        stop: None,
     };
     let summary = sweep::run_sweep(&s, &opts).unwrap();
     assert_eq!(summary.runs.len(), 2);
@@ -430,6 +432,47 @@ fn trace_temporaries_go_and_stale_ones_too() {
     assert!(out.join(format!("{}.trace", id[0])).is_file());
     assert!(!out.join(format!("{}.trace.tmp", id[0])).exists());
     assert_eq!(kept.trace, r0.trace);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Ctrl-C in a sweep (its flag, `SweepOptions::stop`): a run under way stops as `ppds
+/// run` does, as a failed run whose trace temporary is removed (an interrupted sweep
+/// left them behind until the run ran again); once the flag is set no run starts, and
+/// the summary says the sweep was interrupted.
+#[test]
+fn a_stopped_sweep_stops_its_runs_and_leaves_no_temporaries() {
+    let dir = temp_dir("stop");
+    let text = "[base]\nsize = \"16x12\"\nframes = 2\nworkers = 1\ntrace = true\n[[run]]\n[[run]]\nseed = 1\n";
+    let s = file::parse(text, "t.toml", &dir).unwrap();
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let id = s.runs[0].id(0);
+    let stop = run::StopFlag::default();
+    stop.0.store(true, std::sync::atomic::Ordering::Relaxed);
+    let r = sweep::run_one_until("t", 0, &s.runs[0], &out, false, Some(&stop));
+    assert_eq!(r.status, Status::Failed, "{:?}", r.error);
+    let e = r.error.as_deref().unwrap();
+    assert!(e.contains("interrupted"), "{e}");
+    assert!(!out.join(format!("{id}.trace.tmp")).exists());
+    assert!(!out.join(format!("{id}.trace")).exists());
+    let opts = SweepOptions {
+        out: out.clone(),
+        jobs: 1,
+        only: None,
+        skip_existing: false,
+        keep_traces: false,
+        progress: false,
+        stop: Some(stop),
+    };
+    let summary = sweep::run_sweep(&s, &opts).unwrap();
+    assert!(summary.interrupted);
+    assert!(summary.runs.is_empty(), "{:?}", summary.runs);
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -119,6 +119,11 @@ fn go(a: &SweepArgs) -> Result<ExitCode, String> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    // Ctrl-C stops the runs under way as `ppds run` does and starts no more; a second
+    // one quits at once.
+    let stop = crate::run::StopFlag::on_ctrl_c(
+        "the runs under way stop and write their results; no more start",
+    );
     let summary = super::run_sweep(
         &sweep,
         &SweepOptions {
@@ -128,6 +133,7 @@ fn go(a: &SweepArgs) -> Result<ExitCode, String> {
             skip_existing: a.skip_existing,
             keep_traces: a.keep_traces,
             progress: !a.quiet,
+            stop: Some(stop),
         },
     )?;
     if !a.quiet {
@@ -136,6 +142,14 @@ fn go(a: &SweepArgs) -> Result<ExitCode, String> {
     }
     for e in &summary.write_errors {
         eprintln!("ppds: error: {e}");
+    }
+    if summary.interrupted {
+        eprintln!(
+            "ppds: the sweep was stopped after {} runs; run it again with --skip-existing to do the rest (results in {})",
+            summary.runs.len(),
+            out.display()
+        );
+        return Ok(ExitCode::from(crate::run::INTERRUPTED_EXIT));
     }
     // Like `ppds run`, a sweep with a run that did not end ok fails (exit status 1), and
     // says so on stderr even with -q (emitted jobs run with -q); the results of every

@@ -17,12 +17,12 @@ pub mod file;
 pub mod scenes;
 pub mod tracestats;
 
-use crate::run::{self, RunError, RunOptions, ScalarKind, Vm};
+use crate::run::{self, RunError, RunOptions, ScalarKind, StopFlag, Vm};
 use c40_sim::topology::{self, RootAt, Topology};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 
@@ -458,6 +458,10 @@ pub struct SweepOptions {
     pub keep_traces: bool,
     /// Progress lines on stderr.
     pub progress: bool,
+    /// Set from outside (the CLI's Ctrl-C handler) to stop the sweep: the runs under
+    /// way stop as a run does (their results are written, failed, and their traces are
+    /// closed and removed as usual), and no further run starts.
+    pub stop: Option<StopFlag>,
 }
 
 /// What a sweep did.
@@ -470,6 +474,8 @@ pub struct SweepSummary {
     pub skipped: usize,
     /// Result files that could not be written.
     pub write_errors: Vec<String>,
+    /// The sweep was stopped ([`SweepOptions::stop`]) before all its runs were done.
+    pub interrupted: bool,
 }
 
 impl SweepSummary {
@@ -607,6 +613,18 @@ pub fn run_one(
     dir: &Path,
     keep_trace: bool,
 ) -> RunResult {
+    run_one_until(sweep, index, c, dir, keep_trace, None)
+}
+
+/// [`run_one`], stopped early (as a failed run) when `stop` is set.
+pub fn run_one_until(
+    sweep: &str,
+    index: usize,
+    c: &RunConfig,
+    dir: &Path,
+    keep_trace: bool,
+    stop: Option<&StopFlag>,
+) -> RunResult {
     let id = c.id(index);
     let wall = Instant::now();
     // The run writes its trace to a temporary name, `DIR/<id>.trace.tmp`; it becomes
@@ -632,7 +650,10 @@ pub fn run_one(
         trace: None,
     };
     let opts = match run_options(c, dir, trace_path.clone()) {
-        Ok(o) => o,
+        Ok(o) => RunOptions {
+            stop: stop.cloned(),
+            ..o
+        },
         Err(e) => {
             result.error = Some(e);
             return result;
@@ -836,7 +857,7 @@ pub fn run_sweep(sweep: &SweepFile, opts: &SweepOptions) -> Result<SweepSummary,
         );
     }
     let next = AtomicUsize::new(0);
-    let stop = AtomicBool::new(false);
+    let stop = opts.stop.clone().unwrap_or_default();
     let started = Instant::now();
     let (tx, rx) = mpsc::channel::<(RunResult, Result<PathBuf, String>)>();
     std::thread::scope(|s| {
@@ -844,12 +865,13 @@ pub fn run_sweep(sweep: &SweepFile, opts: &SweepOptions) -> Result<SweepSummary,
             let tx = tx.clone();
             let (next, stop, todo) = (&next, &stop, &todo);
             s.spawn(move || loop {
-                if stop.load(Ordering::Relaxed) {
+                if stop.is_set() {
                     break;
                 }
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(&i) = todo.get(k) else { break };
-                let r = run_one(&sweep.name, i, &sweep.runs[i], &opts.out, opts.keep_traces);
+                let c = &sweep.runs[i];
+                let r = run_one_until(&sweep.name, i, c, &opts.out, opts.keep_traces, Some(stop));
                 let w = write_result(&opts.out, &r);
                 if tx.send((r, w)).is_err() {
                     break;
@@ -912,6 +934,7 @@ pub fn run_sweep(sweep: &SweepFile, opts: &SweepOptions) -> Result<SweepSummary,
         let _ = wall_sum;
     });
     summary.runs.sort_by_key(|r| r.0);
+    summary.interrupted = stop.is_set();
     Ok(summary)
 }
 
