@@ -208,7 +208,9 @@ struct RunArgs {
     #[arg(long)]
     rgb: bool,
     /// Speed of the random motion, scene units per frame.
-    #[arg(long, value_name = "X", default_value_t = 1.0, value_parser = parse_speed)]
+    // A negative number goes to the parser, which says what a speed is (clap took
+    // "-1" for an option and suggested "-- -1").
+    #[arg(long, value_name = "X", default_value_t = 1.0, value_parser = parse_speed, allow_negative_numbers = true)]
     speed: f64,
     /// No progress lines on stderr.
     #[arg(long, short)]
@@ -217,7 +219,7 @@ struct RunArgs {
     #[arg(long, value_enum, default_value_t = BackendArg::Timed)]
     backend: BackendArg,
     /// The self-intersection epsilon sent in START, scene units [default: 1e-4].
-    #[arg(long, value_name = "E", value_parser = parse_epsilon)]
+    #[arg(long, value_name = "E", value_parser = parse_epsilon, allow_negative_numbers = true)]
     epsilon: Option<f64>,
     /// Motion picture coherence (thesis §5.2): after the first frame re-trace only the
     /// pixels the moved objects can change [default: every frame re-rendered in full].
@@ -810,6 +812,9 @@ mod tests {
         assert!(msg(&["run", "--speed", "nan"]).contains("is not a speed"));
         assert!(msg(&["run", "--backend", "fast"]).contains("possible values: timed, functional"));
         assert!(msg(&["run", "--epsilon=-1"]).contains("is not an epsilon"));
+        // A negative value reaches the parser rather than being taken for an option.
+        assert!(msg(&["run", "--speed", "-1"]).contains("is not a speed"));
+        assert!(msg(&["run", "--epsilon", "-1"]).contains("is not an epsilon"));
         assert!(
             msg(&["run", "--nodes", "2", "--topology", "t.toml"]).contains("cannot be used with")
         );

@@ -126,10 +126,12 @@ fn bad_bench_files_are_clear_errors() {
             .unwrap_err()
             .contains("version 99")
     );
+    let e = BenchFile::parse("{\"format\": \"ppds-bench\", \"version\": 1,\n\"speed\": 3}")
+        .unwrap_err();
+    // It says where: the line and column of the bad value.
     assert!(
-        BenchFile::parse("{\"format\": \"ppds-bench\", \"version\": 1, \"speed\": 3}")
-            .unwrap_err()
-            .contains("not a valid bench file")
+        e.contains("not a valid bench file") && e.contains("line 2"),
+        "{e}"
     );
     let e = BenchFile::read(std::path::Path::new("/nonexistent/bench.json")).unwrap_err();
     assert!(e.contains("/nonexistent/bench.json"), "{e}");

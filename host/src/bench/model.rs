@@ -601,7 +601,8 @@ impl BenchFile {
             }
             None => return Err("no \"version\"".into()),
         }
-        serde_json::from_value(v).map_err(|e| format!("not a valid bench file: {e}"))
+        // From the text, not the value: serde_json then says where (line and column).
+        serde_json::from_str(text).map_err(|e| format!("not a valid bench file: {e}"))
     }
 
     /// The file as pretty JSON.

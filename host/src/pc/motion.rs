@@ -172,8 +172,15 @@ impl MotionScript {
                 ));
             }
             let whole = |s: &str, what: &str| -> Result<u32, MotionError> {
-                s.parse::<u32>()
-                    .map_err(|_| err(name, line, format!("{what} {s:?} is not a whole number")))
+                s.parse::<u32>().map_err(|e| {
+                    let why = match e.kind() {
+                        std::num::IntErrorKind::PosOverflow => {
+                            format!("{what} {s} is too large (at most {})", u32::MAX)
+                        }
+                        _ => format!("{what} {s:?} is not a whole number"),
+                    };
+                    err(name, line, why)
+                })
             };
             let frame = whole(f[0], "frame")?;
             if frame < 2 {
@@ -481,6 +488,7 @@ mod tests {
         assert!(e("\n1 1 at 0 0 0\n", 3).starts_with("m.txt:2: frame 1: frame 1 is the scene"));
         assert!(e("x 1 at 0 0 0\n", 3).contains("frame \"x\" is not a whole number"));
         assert!(e("2 -1 at 0 0 0\n", 3).contains("object \"-1\" is not a whole number"));
+        assert!(e("99999999999 1 at 0 0 0\n", 3).contains("frame 99999999999 is too large"));
         assert!(e("2 1 to 0 0 0\n", 3).contains("\"to\": write at"));
         assert!(e("2 1 at 0 nan 0\n", 3).contains("m.txt:1: y \"nan\" is not a finite number"));
         assert!(e("2 1 at 0 0 1e30\n", 3).contains("z \"1e30\""));
