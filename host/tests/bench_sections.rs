@@ -161,3 +161,18 @@ fn a_bench_saves_the_file_after_each_section() {
     );
     assert!(s.meta.seconds > 0.0);
 }
+
+/// A bench file read and written again is the same text, to the last digit: `ppds bench
+/// --only X` rewrites the file, and must leave the sections it did not run as they were
+/// (serde_json's `float_roundtrip`; without it the stability section's errors changed in
+/// their 16th digit).
+#[test]
+fn the_committed_bench_file_reads_back_to_the_same_text() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/bench.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let again = BenchFile::parse(&text).unwrap().to_json() + "\n";
+    assert!(
+        again == text,
+        "results/bench.json does not read back to itself"
+    );
+}
