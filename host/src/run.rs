@@ -802,9 +802,74 @@ fn largest_record(scene: &Scene, w: u32) -> u32 {
         .unwrap_or(0)
 }
 
+/// A worker takes at most `ppds_node::layout::MAX_MOVED` moved spheres a frame (its
+/// MOVEDATA table); more stop the run at frame 2 ("more moved objects in a frame than
+/// the worker's buffer", balls-3 with every sphere moving). The root sends each moved
+/// sphere to the workers that hold it, which for frame 2's motion are those the scene's
+/// assignment gave it: checked here, before the run, naming the worker. Later frames'
+/// holders follow the motion (spheres move between spaces) and are not foreseen.
+///
+/// # Errors
+/// A worker that would get more than `MAX_MOVED` moved spheres in frame 2, or a motion
+/// script that does not fit the scene.
+fn check_first_moves<W: Scalar>(
+    scene: &Scene,
+    topology: &Topology,
+    motion: &Motion,
+    frames: u32,
+) -> Result<(), RunError> {
+    use ppds_node::layout::MAX_MOVED;
+    if frames < 2 {
+        return Ok(());
+    }
+    let moves = motion
+        .frame_moves::<W>(scene, 2)
+        .map_err(RunError::Motion)?;
+    let Some(first) = moves.first() else {
+        return Ok(());
+    };
+    let tiles = partition::<W>(scene, topology);
+    let sb = encode::scene_bounds(scene);
+    let bounds: ppds_root::Bounds<W> = [
+        [stored::<W>(sb.min.x), stored::<W>(sb.max.x)],
+        [stored::<W>(sb.min.y), stored::<W>(sb.max.y)],
+        [stored::<W>(sb.min.z), stored::<W>(sb.max.z)],
+    ];
+    let moved: std::collections::BTreeSet<u32> = first.iter().map(|&(id, _)| id).collect();
+    let n = topology.node_count().min(128);
+    let mut held = vec![0u64; n];
+    for o in scene.objects.iter().filter(|o| moved.contains(&o.id)) {
+        let mask = ppds_root::assign::<W>(&bounds, &tiles, &root_box::<W>(&o.shape));
+        for (node, h) in held.iter_mut().enumerate() {
+            if node != topology.root() && mask & (1u128 << node) != 0 {
+                *h += 1;
+            }
+        }
+    }
+    match held.iter().enumerate().find(|&(_, &h)| h > MAX_MOVED as u64) {
+        Some((node, &h)) => Err(RunError::Options(format!(
+            "frame 2 moves {} spheres, and node {node} holds {h} of them, more than the {MAX_MOVED} a worker takes in a frame (its MOVEDATA table); move fewer (--moving N) or spread the scene over more workers (--nodes)",
+            moved.len()
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// The frames a run renders: `opts.frames`, else thesis-20's ten for the built-in scene
+/// and one for a scene file.
+pub fn run_frames(opts: &RunOptions) -> u32 {
+    opts.frames.unwrap_or(if opts.scene.is_none() {
+        THESIS_FRAMES
+    } else {
+        1
+    })
+}
+
 /// The virtual memory a run of `scene` on `topology` uses: what `opts.vm` forces, else
-/// the thesis's whole memories unless some worker's cache cannot hold the other
-/// workers' permanent memories all at once (one of them larger than the cache: a
+/// the thesis's whole memories unless some worker's cache (of the run's frames: an
+/// animated worker keeps its animation tables and object list, `worker_memory_run`)
+/// cannot hold the other workers' permanent memories all at once (one of them larger
+/// than the cache: a
 /// whole-memory transfer cannot fit at all; together larger: a pixel whose rays cross
 /// every space cannot have them all) — then pages, as the balanced split is used when
 /// the equal one does not fit. The page budget is
@@ -848,7 +913,8 @@ pub fn plan_vm<W: Scalar>(
         Some(Vm::Pages) => pages("--vm pages".into()),
         None => {
             let tiles = partition::<W>(scene, topology);
-            let needs = worker_memory_on::<W>(scene, topology, &tiles);
+            let frames = Frames::of(run_frames(opts), opts.coherence);
+            let needs = worker_memory_run::<W>(scene, topology, &tiles, 0, frames);
             // The worst pair: the largest excess of a permanent memory over a cache.
             let mut worst: Option<(usize, u64, usize, u64)> = None;
             for a in &needs {
@@ -1299,8 +1365,14 @@ pub fn worker_memory_run<W: Scalar>(
                 }
                 Frames::Animated { coherence } => {
                     let free = perm.saturating_sub(page_buffer);
-                    let slots =
-                        ppds_node::layout::animation_net_slots(coherence, f.objects, free, w);
+                    // The worker sizes its net table once its object records are in the
+                    // arena: what is free then is below them too.
+                    let slots = ppds_node::layout::animation_net_slots(
+                        coherence,
+                        f.objects,
+                        free.saturating_sub(f.object_words),
+                        w,
+                    );
                     let animation = ppds_node::layout::anim_words(slots) as u64;
                     let below = free.saturating_sub(animation);
                     let fits = page_buffer + animation <= perm && f.peak() <= below;
@@ -1685,11 +1757,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
         )));
     }
     scene.camera.resolution = (width, height);
-    let frames = opts.frames.unwrap_or(if opts.scene.is_none() {
-        THESIS_FRAMES
-    } else {
-        1
-    });
+    let frames = run_frames(opts);
     if frames == 0 {
         return Err(RunError::Options("--frames must be at least 1".into()));
     }
@@ -1786,6 +1854,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     .map_err(RunError::Encode)?;
     let vm = firmware.plan_vm(&scene, &topology, opts)?;
     firmware.preflight_vm(&scene, &topology, &vm, Frames::of(frames, opts.coherence))?;
+    check_first_moves::<F::Wire>(&scene, &topology, &motion, frames)?;
     if opts.progress {
         eprintln!("ppds: virtual memory: {}", vm.describe());
     }

@@ -672,3 +672,31 @@ fn an_animation_that_a_worker_cannot_hold_is_refused_before_the_run() {
         ),
     }
 }
+
+/// A worker takes at most `MAX_MOVED` (256) moved spheres a frame. balls-3 with every
+/// sphere moving gives node 1 440 of them in frame 2, which stopped the run at run time
+/// ("more moved objects in a frame than the worker's buffer", on node 1); the check
+/// before the run says so, naming the worker. Fewer moving spheres run both frames.
+#[test]
+fn more_moved_spheres_than_a_worker_takes_are_refused_before_the_run() {
+    let opts = |moving: Option<u32>| RunOptions {
+        scene: Some(balls_file(3)),
+        frames: Some(2),
+        size: Some((16, 12)),
+        moving,
+        progress: false,
+        ..RunOptions::default()
+    };
+    match run::run(&opts(None)) {
+        Err(RunError::Options(e)) => {
+            assert!(e.contains("node 1 holds 440"), "{e}");
+            assert!(e.contains("MOVEDATA"), "{e}");
+        }
+        other => panic!(
+            "balls-3, every sphere moving: {:?}",
+            other.map(|s| s.report.frames.len())
+        ),
+    }
+    let s = run::run(&opts(Some(50))).unwrap();
+    assert_eq!(s.report.frames.len(), 2);
+}

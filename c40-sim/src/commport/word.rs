@@ -71,9 +71,12 @@ pub struct WordLink {
     late: u64,
     /// Cycle of the last word completion.
     last_change: Option<Cycle>,
-    /// Counts the changes to the link's state: each processed cycle and each submitted
-    /// action. Nothing else changes what the link knows, so an unchanged revision tells
-    /// the scheduler that its wake-ups and steps for this link are still up to date.
+    /// Counts the link's processed cycles and submitted actions. Only these change what
+    /// the link projects (its views, ready times, next activity, events); the frontier
+    /// also moves over cycles with nothing to do, which changes none of that. So an
+    /// unchanged revision tells the scheduler that its wake-ups and steps for this link
+    /// are still up to date (a processed cycle may change nothing, which costs only a
+    /// repeated pass).
     revision: u64,
 }
 
@@ -460,8 +463,8 @@ impl WordLink {
         }
     }
 
-    /// The link's revision: it changes whenever the link's state does (a processed
-    /// cycle, a submitted action), and only then.
+    /// The link's revision: it counts the processed cycles and the submitted actions,
+    /// the only changes to what the link projects (see the field).
     #[inline]
     pub fn revision(&self) -> u64 {
         self.revision

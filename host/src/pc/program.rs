@@ -302,9 +302,9 @@ impl PcProgram {
     }
 
     /// A frame that takes long (balls-4 at 640×480: minutes) shows how far it has got,
-    /// at most every [`PROGRESS_EVERY`] of wall time: the pixels received so far (of
-    /// the whole image: a coherent frame re-traces only part of it, so the share is an
-    /// upper bound on what is left there).
+    /// at most every [`PROGRESS_EVERY`] of wall time: the pixels received so far, as a
+    /// share of the whole image (a coherent frame re-traces only part of it, so there
+    /// the share understates how far the frame has got).
     fn progress_within_frame(&mut self, now: Cycle) {
         if !self.cfg.progress || self.shown.elapsed() < PROGRESS_EVERY {
             return;

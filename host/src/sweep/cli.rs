@@ -144,9 +144,9 @@ fn go(a: &SweepArgs) -> Result<ExitCode, String> {
         eprintln!("ppds: error: {e}");
     }
     if summary.interrupted {
+        let ok = summary.runs.iter().filter(|r| r.2 == Status::Ok).count();
         eprintln!(
-            "ppds: the sweep was stopped after {} runs; run it again with --skip-existing to do the rest (results in {})",
-            summary.runs.len(),
+            "ppds: the sweep was stopped with {ok} of its runs done; run it again with --skip-existing to do the rest (results in {})",
             out.display()
         );
         return Ok(ExitCode::from(crate::run::INTERRUPTED_EXIT));

@@ -870,6 +870,11 @@ pub fn run_sweep(sweep: &SweepFile, opts: &SweepOptions) -> Result<SweepSummary,
                 }
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(&i) = todo.get(k) else { break };
+                // Again: a Ctrl-C between the check above and here would start a run
+                // that stops at once and overwrites its result file.
+                if stop.is_set() {
+                    break;
+                }
                 let c = &sweep.runs[i];
                 let r = run_one_until(&sweep.name, i, c, &opts.out, opts.keep_traces, Some(stop));
                 let w = write_result(&opts.out, &r);
@@ -934,7 +939,10 @@ pub fn run_sweep(sweep: &SweepFile, opts: &SweepOptions) -> Result<SweepSummary,
         let _ = wall_sum;
     });
     summary.runs.sort_by_key(|r| r.0);
-    summary.interrupted = stop.is_set();
+    // Interrupted: a run did not start, or one that started did not end ok (a Ctrl-C as
+    // the last run wrapped up leaves nothing to do again).
+    summary.interrupted = stop.is_set()
+        && (summary.runs.len() < todo.len() || summary.runs.iter().any(|r| r.2 != Status::Ok));
     Ok(summary)
 }
 
