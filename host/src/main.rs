@@ -538,6 +538,8 @@ fn trace(cmd: &TraceCommand, partial: bool) -> Result<(), String> {
     };
     let mut reader = TraceReader::open(file).map_err(|e| e.to_string())?;
     reader.allow_unfinished(partial);
+    // A long export says how far it has read (stderr, every 2 s).
+    ppds_host::trace::show_progress(true);
     // A reader that went away (`ppds trace list F | head`) ends the export, not as an
     // error: the empty message tells `trace_command` so.
     let err = |e: ExportError| match &e {

@@ -232,16 +232,53 @@ pub fn micros(c: Cycle) -> f64 {
     c as f64 * NS_PER_CYCLE as f64 / 1000.0
 }
 
+/// How often a long export shows how far it has read (wall time).
+pub const PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(2);
+
+std::thread_local! {
+    /// Whether exports on this thread show their progress on stderr ([`show_progress`]),
+    /// and the passes over the trace so far.
+    static PROGRESS: std::cell::Cell<(bool, u32)> = const { std::cell::Cell::new((false, 0)) };
+}
+
+/// Makes the exports on this thread show, every [`PROGRESS_EVERY`], how far they have
+/// read the trace (the CLI's `ppds trace` commands: a VCD of a long run reads a
+/// gigabyte trace several times over and was silent for minutes).
+pub fn show_progress(on: bool) {
+    PROGRESS.with(|p| p.set((on, 0)));
+}
+
+/// Whether exports on this thread show their progress ([`show_progress`]).
+pub(crate) fn progress_on() -> bool {
+    PROGRESS.with(|p| p.get().0)
+}
+
 /// Every event of the trace from the first, through `f`.
 pub(crate) fn each_event<R: Read + Seek>(
     reader: &mut TraceReader<R>,
     mut f: impl FnMut(&TraceEvent),
 ) -> Result<u64, ExportError> {
     reader.rewind()?;
-    let mut n = 0;
+    let (progress, pass) = PROGRESS.with(|p| {
+        let (on, pass) = p.get();
+        p.set((on, pass + 1));
+        (on, pass + 1)
+    });
+    let mut shown = std::time::Instant::now();
+    let mut n: u64 = 0;
     while let Some(e) = reader.next_event()? {
         f(&e);
         n += 1;
+        // The clock is read once every 65 536 events, not per event.
+        if progress && n.is_multiple_of(65_536) && shown.elapsed() >= PROGRESS_EVERY {
+            shown = std::time::Instant::now();
+            let c = event_end(&e);
+            eprintln!(
+                "ppds: {}: pass {pass} over the trace, {n} events read, up to cycle {c} ({:.3} ms)",
+                reader.name(),
+                micros(c) / 1000.0
+            );
+        }
     }
     Ok(n)
 }

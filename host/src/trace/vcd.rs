@@ -346,7 +346,15 @@ fn write_vcd_of<R: Read + Seek, W: Write>(
     let stream_it = estimate > stream_above;
     let mut counters = vec![Counter::default(); models.len()];
     if stream_it {
-        for counted in count_links(&models, &folds, &timings, &header, to) {
+        if super::progress_on() {
+            eprintln!(
+                "ppds: {}: counting the changes of {} links first (the VCD's head gives them), then writing",
+                reader.name(),
+                models.len()
+            );
+        }
+        let tally = Tally::new(reader.name(), &folds, to);
+        for counted in count_links(&models, &folds, &timings, &header, to, &tally) {
             stats.links.push(counted?);
         }
     }
@@ -372,7 +380,19 @@ fn write_vcd_of<R: Read + Seek, W: Write>(
     // out as they come when streaming.
     let mut printed = 0;
     let mut next = runs.iter().map(|r| r.start).filter(|&s| s <= to).min();
+    // The re-run is most of a long export's time (a 250 MB trace of two 640×480 frames:
+    // 98 s for node 0's links): it says how far it has got, every PROGRESS_EVERY.
+    let progress = super::progress_on();
+    let mut shown = std::time::Instant::now();
     while let Some(t) = next {
+        if progress && shown.elapsed() >= super::PROGRESS_EVERY {
+            shown = std::time::Instant::now();
+            eprintln!(
+                "ppds: {}: VCD up to cycle {t} of {to} ({:.0} %)",
+                reader.name(),
+                100.0 * t.saturating_sub(from) as f64 / to.saturating_sub(from).max(1) as f64
+            );
+        }
         let stop = to.min(t.saturating_add(STREAM_CYCLES - 1));
         for ((r, m), c) in runs.iter_mut().zip(&models).zip(&mut counters) {
             if r.start <= stop {
@@ -897,6 +917,53 @@ impl<'f> Replay<'f> {
     }
 }
 
+/// How far the counting re-runs have got, shown every `PROGRESS_EVERY` when the export
+/// shows progress: the cycles re-run over all links against those to re-run.
+struct Tally<'a> {
+    name: &'a str,
+    total: u64,
+    done: std::sync::atomic::AtomicU64,
+    shown: std::sync::Mutex<std::time::Instant>,
+    on: bool,
+}
+
+impl<'a> Tally<'a> {
+    fn new(name: &'a str, folds: &[Fold], run_to: Cycle) -> Tally<'a> {
+        Tally {
+            name,
+            total: folds
+                .iter()
+                .map(|f| run_to.saturating_sub(f.start) + 1)
+                .sum(),
+            done: std::sync::atomic::AtomicU64::new(0),
+            shown: std::sync::Mutex::new(std::time::Instant::now()),
+            on: super::progress_on(),
+        }
+    }
+
+    /// `cycles` more re-run (on any thread).
+    fn add(&self, cycles: u64) {
+        let done = self
+            .done
+            .fetch_add(cycles, std::sync::atomic::Ordering::Relaxed)
+            + cycles;
+        if !self.on {
+            return;
+        }
+        // Only one thread prints; one that finds the lock taken goes on.
+        if let Ok(mut shown) = self.shown.try_lock() {
+            if shown.elapsed() >= super::PROGRESS_EVERY {
+                *shown = std::time::Instant::now();
+                eprintln!(
+                    "ppds: {}: counted {:.0} % of the links' cycles",
+                    self.name,
+                    100.0 * done as f64 / self.total.max(1) as f64
+                );
+            }
+        }
+    }
+}
+
 /// [`rerun_counts`] of every link, in link order, on as many threads as the machine has
 /// cores (the links are independent; the results do not depend on the threads).
 fn count_links(
@@ -905,11 +972,12 @@ fn count_links(
     timings: &[LinkTiming],
     header: &TraceHeader,
     run_to: Cycle,
+    tally: &Tally<'_>,
 ) -> Vec<Result<LinkStats, ExportError>> {
     let threads = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(models.len());
-    let count = |i: usize| rerun_counts(&models[i], &folds[i], timings[i], header, run_to);
+    let count = |i: usize| rerun_counts(&models[i], &folds[i], timings[i], header, run_to, tally);
     if threads <= 1 {
         return (0..models.len()).map(count).collect();
     }
@@ -994,6 +1062,7 @@ fn rerun_counts(
     timing: LinkTiming,
     header: &TraceHeader,
     run_to: Cycle,
+    tally: &Tally<'_>,
 ) -> Result<LinkStats, ExportError> {
     let start = f.start;
     check_replay_length(m.link, start, run_to)?;
@@ -1006,6 +1075,7 @@ fn rerun_counts(
             for ev in r.step(stop, run_to, |_, _, _| {}) {
                 c.see(&ev, f, run_to);
             }
+            tally.add(stop - t + 1);
             if stop >= run_to {
                 break;
             }
