@@ -822,8 +822,14 @@ fn check_first_moves<W: Scalar>(
     if frames < 2 {
         return Ok(());
     }
+    // Frame 2's moves: the random motion's need only its first step; a script is
+    // resolved against the whole run, as the run does (a move in a later frame is fine).
+    let upto = match motion {
+        Motion::Random { .. } => 2,
+        Motion::Script(_) => frames,
+    };
     let moves = motion
-        .frame_moves::<W>(scene, 2)
+        .frame_moves::<W>(scene, upto)
         .map_err(RunError::Motion)?;
     let Some(first) = moves.first() else {
         return Ok(());

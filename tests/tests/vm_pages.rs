@@ -640,10 +640,13 @@ fn an_animation_that_a_worker_cannot_hold_is_refused_before_the_run() {
         assert!(n.animated && n.animation_words > 0, "{n:?}");
         assert_eq!(n.fits, n.needed() <= n.available, "{n:?}");
     }
+    // Twenty moving spheres: few enough for every worker's MOVEDATA table (a check of
+    // its own, below), so that memory alone decides.
     let opts = RunOptions {
         scene: Some(balls_file(4)),
         frames: Some(2),
         size: Some((16, 12)),
+        moving: Some(20),
         progress: false,
         ..RunOptions::default()
     };
