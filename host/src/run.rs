@@ -835,12 +835,7 @@ fn check_first_moves<W: Scalar>(
         return Ok(());
     };
     let tiles = partition::<W>(scene, topology);
-    let sb = encode::scene_bounds(scene);
-    let bounds: ppds_root::Bounds<W> = [
-        [stored::<W>(sb.min.x), stored::<W>(sb.max.x)],
-        [stored::<W>(sb.min.y), stored::<W>(sb.max.y)],
-        [stored::<W>(sb.min.z), stored::<W>(sb.max.z)],
-    ];
+    let bounds = root_bounds::<W>(scene);
     let moved: std::collections::BTreeSet<u32> = first.iter().map(|&(id, _)| id).collect();
     let n = topology.node_count().min(128);
     let mut held = vec![0u64; n];
@@ -1193,6 +1188,17 @@ impl WorkerNeed {
     }
 }
 
+/// The scene's bounds as the root holds them (from the PC's `scene_bounds`, in the
+/// firmware's scalar): what `ppds_root::assign` divides into the workers' spaces.
+fn root_bounds<W: Scalar>(scene: &Scene) -> ppds_root::Bounds<W> {
+    let sb = encode::scene_bounds(scene);
+    [
+        [stored::<W>(sb.min.x), stored::<W>(sb.max.x)],
+        [stored::<W>(sb.min.y), stored::<W>(sb.max.y)],
+        [stored::<W>(sb.min.z), stored::<W>(sb.max.z)],
+    ]
+}
+
 /// `x` as the firmware holds it after loading it from a message.
 fn stored<W: Scalar>(x: f64) -> W {
     W::from_words(W::from_f64(x).to_words())
@@ -1319,12 +1325,7 @@ pub fn worker_memory_run<W: Scalar>(
     let n = topology.node_count();
     let root = topology.root();
     let tiles = *tiles;
-    let sb = encode::scene_bounds(scene);
-    let bounds: ppds_root::Bounds<W> = [
-        [stored::<W>(sb.min.x), stored::<W>(sb.max.x)],
-        [stored::<W>(sb.min.y), stored::<W>(sb.max.y)],
-        [stored::<W>(sb.min.z), stored::<W>(sb.max.z)],
-    ];
+    let bounds = root_bounds::<W>(scene);
     let mut shapes: Vec<Vec<ShapeSize>> = vec![Vec::new(); n];
     for o in &scene.objects {
         let mask = ppds_root::assign::<W>(&bounds, &tiles, &root_box::<W>(&o.shape));
