@@ -703,3 +703,83 @@ fn more_moved_spheres_than_a_worker_takes_are_refused_before_the_run() {
     let s = run::run(&opts(Some(50))).unwrap();
     assert_eq!(s.report.frames.len(), 2);
 }
+
+/// With coherence an animated worker halves its net table (1024 slots down to 256) until
+/// the table and a rebuild fit what its arena has free once its objects are in. The
+/// check before the run sizes the table by the same rule on the same free words, so the
+/// largest scene it accepts on one worker (thesis-N, N found by the check's own figures)
+/// fits only with a halved table, and runs. (Sized from the free words before the
+/// objects, as at first, the check kept all 1024 slots there and refused it.)
+#[test]
+fn the_largest_coherent_animation_the_check_accepts_needs_a_halved_net_table_and_runs() {
+    use ppds_node::layout::{anim_words, NET_SLOTS};
+    use run::Frames;
+    let one = run::topology_for_workers(1).unwrap();
+    let anim = Frames::Animated { coherence: true };
+    let need = |n: u32| {
+        let scene = ppds_host::nff::parse_str(&ppds_host::sweep::scenes::thesis_n(n), "t.nff")
+            .unwrap()
+            .scene;
+        let tiles = run::partition::<F40>(&scene, &one);
+        run::worker_memory_run::<F40>(&scene, &one, &tiles, 0, anim).remove(0)
+    };
+    let full = anim_words(NET_SLOTS) as u64;
+    // The largest N that fits, by halves.
+    let (mut lo, mut hi) = (20u32, 8000u32);
+    assert!(need(lo).fits, "{:?}", need(lo));
+    assert!(!need(hi).fits, "{:?}", need(hi));
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if need(mid).fits {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let n = need(lo);
+    eprintln!(
+        "thesis-{lo} on one worker: {} objects, animation tables {} words ({full} with all slots), needs {} of {}",
+        n.objects,
+        n.animation_words,
+        n.needed(),
+        n.available
+    );
+    assert!(n.animation_words < full, "thesis-{lo}: {n:?}");
+    assert!(
+        n.needed() - n.animation_words + full > n.available,
+        "thesis-{lo} would fit with every slot: {n:?}"
+    );
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let path = dir.join(format!("thesis-{lo}.nff"));
+    std::fs::write(&path, ppds_host::sweep::scenes::thesis_n(lo)).unwrap();
+    let s = run::run(&RunOptions {
+        scene: Some(path),
+        workers: Some(1),
+        frames: Some(2),
+        size: Some((16, 12)),
+        coherence: true,
+        moving: Some(1),
+        progress: false,
+        ..RunOptions::default()
+    })
+    .unwrap_or_else(|e| panic!("thesis-{lo}, 2 coherent frames on one worker: {e}"));
+    assert_eq!(s.report.frames.len(), 2);
+    // One sphere more, which the check refuses: without the check the worker runs out.
+    let path = dir.join(format!("thesis-{hi}.nff"));
+    std::fs::write(&path, ppds_host::sweep::scenes::thesis_n(hi)).unwrap();
+    let more = RunOptions {
+        scene: Some(path),
+        workers: Some(1),
+        frames: Some(2),
+        size: Some((16, 12)),
+        coherence: true,
+        moving: Some(1),
+        progress: false,
+        ..RunOptions::default()
+    };
+    assert!(matches!(run::run(&more), Err(RunError::Memory(_))));
+    match run::run_with(&more, &Unchecked(run::Thesis::new())) {
+        Err(e) => assert!(e.to_string().contains("the worker's memory is full"), "{e}"),
+        Ok(_) => panic!("thesis-{hi} ran, though the check refuses it"),
+    }
+}
