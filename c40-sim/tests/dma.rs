@@ -351,6 +351,26 @@ fn a_flow_controlled_dma_pipeline_has_the_same_timing_at_every_quantum() {
     }
 }
 
+/// Runs DMA channel 0 (unified, transfer mode 01, TCC) from `src` to `dst` (address,
+/// index) for `count` words, and waits in IDLE for its DMAINT0.
+fn channel_0_then_idle(m: &mut SimMachine<'_>, src: (u32, u32), dst: (u32, u32), count: u32) {
+    m.set_ivtp(LOCAL_SRAM_BASE + 0x200);
+    m.install_handler(Interrupt::DmaInt(0).vector(), on_dmaint0);
+    m.set_iie(Iie(1 << 25)); // EDMAINT0
+    m.write(reg(0, DmaReg::Source), src.0);
+    m.write(reg(0, DmaReg::SourceIndex), src.1);
+    m.write(reg(0, DmaReg::Destination), dst.0);
+    m.write(reg(0, DmaReg::DestinationIndex), dst.1);
+    m.write(reg(0, DmaReg::Count), count);
+    let c = ctrl::set(
+        ctrl::set(ctrl::TCC, ctrl::TRANSFER_MODE, 0b01),
+        ctrl::START,
+        ctrl::start::RUN,
+    );
+    m.write(reg(0, DmaReg::Control), c);
+    m.idle();
+}
+
 /// The same pipeline, timed word by word, with both CPUs in IDLE (as the ray tracer's root
 /// waits while it forwards): a stalled channel goes on at the cycle its FIFO changes, not
 /// when something else next happens on the machine. Once the chain is full, each word the
@@ -372,38 +392,10 @@ fn a_stalled_channel_goes_on_at_the_cycle_its_fifo_has_room() {
             for i in 0..words {
                 m.write(src + i, 0xC000 + i);
             }
-            m.set_ivtp(LOCAL_SRAM_BASE + 0x200);
-            m.install_handler(Interrupt::DmaInt(0).vector(), on_dmaint0);
-            m.set_iie(Iie(1 << 25)); // EDMAINT0
-            m.write(reg(0, DmaReg::Source), src);
-            m.write(reg(0, DmaReg::SourceIndex), 1);
-            m.write(reg(0, DmaReg::Destination), output_fifo(0));
-            m.write(reg(0, DmaReg::DestinationIndex), 0);
-            m.write(reg(0, DmaReg::Count), words);
-            let c = ctrl::set(
-                ctrl::set(ctrl::TCC, ctrl::TRANSFER_MODE, 0b01),
-                ctrl::START,
-                ctrl::start::RUN,
-            );
-            m.write(reg(0, DmaReg::Control), c);
-            m.idle();
+            channel_0_then_idle(m, (src, 1), (output_fifo(0), 0), words);
         });
         net.add_node_with(core(), move |m| {
-            m.set_ivtp(LOCAL_SRAM_BASE + 0x200);
-            m.install_handler(Interrupt::DmaInt(0).vector(), on_dmaint0);
-            m.set_iie(Iie(1 << 25));
-            m.write(reg(0, DmaReg::Source), input_fifo(3));
-            m.write(reg(0, DmaReg::SourceIndex), 0);
-            m.write(reg(0, DmaReg::Destination), output_fifo(4));
-            m.write(reg(0, DmaReg::DestinationIndex), 0);
-            m.write(reg(0, DmaReg::Count), words);
-            let c = ctrl::set(
-                ctrl::set(ctrl::TCC, ctrl::TRANSFER_MODE, 0b01),
-                ctrl::START,
-                ctrl::start::RUN,
-            );
-            m.write(reg(0, DmaReg::Control), c);
-            m.idle();
+            channel_0_then_idle(m, (input_fifo(3), 0), (output_fifo(4), 0), words);
         });
         let upstream = net.connect((0, 0), (1, 3), LinkTiming::default()).unwrap();
         net.attach_device(

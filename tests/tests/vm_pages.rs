@@ -749,34 +749,26 @@ fn the_largest_coherent_animation_the_check_accepts_needs_a_halved_net_table_and
         n.needed() - n.animation_words + full > n.available,
         "thesis-{lo} would fit with every slot: {n:?}"
     );
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-    let path = dir.join(format!("thesis-{lo}.nff"));
-    std::fs::write(&path, ppds_host::sweep::scenes::thesis_n(lo)).unwrap();
-    let s = run::run(&RunOptions {
-        scene: Some(path),
-        workers: Some(1),
-        frames: Some(2),
-        size: Some((16, 12)),
-        coherence: true,
-        moving: Some(1),
-        progress: false,
-        ..RunOptions::default()
-    })
-    .unwrap_or_else(|e| panic!("thesis-{lo}, 2 coherent frames on one worker: {e}"));
+    // Two coherent frames of thesis-`k` on one worker, one sphere moving.
+    let two_frames = |k: u32| {
+        let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("thesis-{k}.nff"));
+        std::fs::write(&path, ppds_host::sweep::scenes::thesis_n(k)).unwrap();
+        RunOptions {
+            scene: Some(path),
+            workers: Some(1),
+            frames: Some(2),
+            size: Some((16, 12)),
+            coherence: true,
+            moving: Some(1),
+            progress: false,
+            ..RunOptions::default()
+        }
+    };
+    let s = run::run(&two_frames(lo))
+        .unwrap_or_else(|e| panic!("thesis-{lo}, 2 coherent frames on one worker: {e}"));
     assert_eq!(s.report.frames.len(), 2);
     // One sphere more, which the check refuses: without the check the worker runs out.
-    let path = dir.join(format!("thesis-{hi}.nff"));
-    std::fs::write(&path, ppds_host::sweep::scenes::thesis_n(hi)).unwrap();
-    let more = RunOptions {
-        scene: Some(path),
-        workers: Some(1),
-        frames: Some(2),
-        size: Some((16, 12)),
-        coherence: true,
-        moving: Some(1),
-        progress: false,
-        ..RunOptions::default()
-    };
+    let more = two_frames(hi);
     assert!(matches!(run::run(&more), Err(RunError::Memory(_))));
     match run::run_with(&more, &Unchecked(run::Thesis::new())) {
         Err(e) => assert!(e.to_string().contains("the worker's memory is full"), "{e}"),
