@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod chart;
+pub mod holders;
 pub mod image;
 pub mod model;
 pub mod nff;

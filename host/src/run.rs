@@ -699,7 +699,7 @@ impl<T: Scalar> Firmware for Thesis<T> {
             net.add_node(
                 map,
                 WorkerProgram::<Metered<T, SimMeter>>(
-                    ppds_node::WorkerConfig { net: cfg },
+                    ppds_node::WorkerConfig { net: cfg, tiles },
                     vm.page_words,
                     PhantomData,
                 ),
@@ -733,7 +733,7 @@ impl<T: Scalar> Firmware for Thesis<T> {
             net.add_node(
                 map,
                 WorkerProgram::<T>(
-                    ppds_node::WorkerConfig { net: cfg },
+                    ppds_node::WorkerConfig { net: cfg, tiles },
                     vm.page_words,
                     PhantomData,
                 ),
@@ -783,77 +783,113 @@ impl<T: Scalar> Firmware for Thesis<T> {
 
 /// The largest primitive record of `scene`, in words with `w`-word scalars.
 fn largest_record(scene: &Scene, w: u32) -> u32 {
-    use ppds_raytrace::footprint::{object_words, ShapeSize};
+    use ppds_raytrace::footprint::object_words;
     scene
         .objects
         .iter()
-        .map(|o| {
-            let s = match &o.shape {
-                Shape::Sphere { .. } => ShapeSize::Sphere,
-                Shape::Cone { .. } => ShapeSize::Cone,
-                Shape::Polygon { vertices } => ShapeSize::Polygon {
-                    vertices: vertices.len() as u32,
-                },
-                Shape::Patch { .. } => ShapeSize::Patch,
-            };
-            object_words(s, w).min(u32::MAX as u64) as u32
-        })
+        .map(|o| object_words(shape_size(&o.shape), w).min(u32::MAX as u64) as u32)
         .max()
         .unwrap_or(0)
 }
 
-/// A worker takes at most `ppds_node::layout::MAX_MOVED` moved spheres a frame (its
-/// MOVEDATA table); more stop the run at frame 2 ("more moved objects in a frame than
-/// the worker's buffer", balls-3 with every sphere moving). The root sends each moved
-/// sphere to the workers that hold it, which for frame 2's motion are those the scene's
-/// assignment gave it: checked here, before the run, naming the worker. Later frames'
-/// holders follow the motion (spheres move between spaces) and are not foreseen.
+/// The animation's tables and memory, frame by frame, before the run. A worker takes at
+/// most `ppds_node::layout::MAX_MOVED` moved spheres a frame (its MOVEDATA table) and
+/// `MAX_XFER` transfers (its XFER inbox), and rebuilds its hierarchy every frame over
+/// the objects it holds then, below its animation tables; each of these used to stop a
+/// run in the frame it overflowed ("more moved objects in a frame than the worker's
+/// buffer" for balls-3 with every sphere moving, "XFER inbox full" for balls-3 with
+/// `--moving 200` in frame 2). The PC replays who holds which sphere in every frame
+/// ([`crate::holders::replay`]: the motion, the workers' containment checks and the
+/// root's holder bits, in the firmware's scalar) and names the first frame and worker
+/// that would overflow. `page_words` and `coherence` are the run's (they size the
+/// animation tables).
 ///
 /// # Errors
-/// A worker that would get more than `MAX_MOVED` moved spheres in frame 2, or a motion
-/// script that does not fit the scene.
-fn check_first_moves<W: Scalar>(
+/// The first frame in which a worker would get more than `MAX_MOVED` moved spheres or
+/// `MAX_XFER` transfers, or would hold more than its memory rebuilds; a motion script
+/// that does not fit the scene.
+fn check_animation<W: Scalar>(
     scene: &Scene,
     topology: &Topology,
     motion: &Motion,
     frames: u32,
+    page_words: u32,
+    coherence: bool,
 ) -> Result<(), RunError> {
-    use ppds_node::layout::MAX_MOVED;
+    use ppds_node::layout::{MAX_MOVED, MAX_XFER};
     if frames < 2 {
         return Ok(());
     }
-    // Frame 2's moves: the random motion's need only its first step; a script is
-    // resolved against the whole run, as the run does (a move in a later frame is fine).
-    let upto = match motion {
-        Motion::Random { .. } => 2,
-        Motion::Script(_) => frames,
-    };
-    let moves = motion
-        .frame_moves::<W>(scene, upto)
-        .map_err(RunError::Motion)?;
-    let Some(first) = moves.first() else {
-        return Ok(());
-    };
     let tiles = partition::<W>(scene, topology);
-    let bounds = root_bounds::<W>(scene);
-    let moved: std::collections::BTreeSet<u32> = first.iter().map(|&(id, _)| id).collect();
-    let n = topology.node_count().min(128);
-    let mut held = vec![0u64; n];
-    for o in scene.objects.iter().filter(|o| moved.contains(&o.id)) {
-        let mask = ppds_root::assign::<W>(&bounds, &tiles, &root_box::<W>(&o.shape));
-        for (node, h) in held.iter_mut().enumerate() {
-            if node != topology.root() && mask & (1u128 << node) != 0 {
-                *h += 1;
+    let needs = worker_memory_run::<W>(
+        scene,
+        topology,
+        &tiles,
+        page_words,
+        Frames::of(frames, coherence),
+    );
+    for f in animation_holders::<W>(scene, topology, motion, frames)? {
+        if let Some((node, &h)) = f.moved.iter().enumerate().find(|&(_, &h)| h > MAX_MOVED) {
+            return Err(RunError::Options(format!(
+                "frame {} moves {} spheres, and node {node} holds {h} of them, more than the {MAX_MOVED} a worker takes in a frame (its MOVEDATA table); move fewer (--moving N) or spread the scene over more workers (--nodes)",
+                f.frame, f.moved_total
+            )));
+        }
+        if let Some((node, &x)) = f
+            .transfers_in
+            .iter()
+            .enumerate()
+            .find(|&(_, &x)| x > MAX_XFER)
+        {
+            return Err(RunError::Options(format!(
+                "in frame {}, node {node} would receive {x} moving spheres from its neighbours, more than the {MAX_XFER} transfers a worker takes in a frame (its XFER inbox); move fewer (--moving N) or more slowly (--speed)",
+                f.frame
+            )));
+        }
+        // A worker that cannot hold the first frame is the check before the run's to
+        // refuse (`Firmware::preflight_vm`), not this one's.
+        for need in needs.iter().filter(|n| n.fits) {
+            if let Some(Some(held)) = f.held.get(need.node) {
+                let later = need.holding(held);
+                if !later.fits {
+                    let mut e = later.shortfall();
+                    e.detail = format!(
+                        "in frame {}, when the motion has brought it {} objects ({} at the start): {}",
+                        f.frame, held.objects, need.objects, e.detail
+                    );
+                    return Err(RunError::Memory(e));
+                }
             }
         }
     }
-    match held.iter().enumerate().find(|&(_, &h)| h > MAX_MOVED as u64) {
-        Some((node, &h)) => Err(RunError::Options(format!(
-            "frame 2 moves {} spheres, and node {node} holds {h} of them, more than the {MAX_MOVED} a worker takes in a frame (its MOVEDATA table); move fewer (--moving N) or spread the scene over more workers (--nodes)",
-            moved.len()
-        ))),
-        None => Ok(()),
-    }
+    Ok(())
+}
+
+/// Who holds which moving sphere in frames 2 to `frames` of `motion` on `topology`
+/// ([`crate::holders::replay`] over the run's division of space, the root's bounds and
+/// its first assignment of the objects).
+///
+/// # Errors
+/// A motion script that does not fit the scene or the run.
+pub fn animation_holders<W: Scalar>(
+    scene: &Scene,
+    topology: &Topology,
+    motion: &Motion,
+    frames: u32,
+) -> Result<Vec<crate::holders::FrameHolders>, RunError> {
+    let moves = motion
+        .frame_moves::<W>(scene, frames)
+        .map_err(RunError::Motion)?;
+    let tiles = partition::<W>(scene, topology);
+    let bounds = root_bounds::<W>(scene);
+    let initial: Vec<u128> = scene
+        .objects
+        .iter()
+        .map(|o| ppds_root::assign::<W>(&bounds, &tiles, &root_box::<W>(&o.shape)))
+        .collect();
+    Ok(crate::holders::replay::<W>(
+        scene, topology, &tiles, &bounds, &initial, &moves,
+    ))
 }
 
 /// The frames a run renders: `opts.frames`, else thesis-20's ten for the built-in scene
@@ -1162,6 +1198,28 @@ impl WorkerNeed {
             )
     }
 
+    /// This need when the worker holds `held` in a later frame of the animation: its
+    /// object list, animation tables and page buffer stay where the first frame put them,
+    /// and the hierarchy is rebuilt below them over what it holds then
+    /// (`ppds_node::anim::next_scene`, step 6).
+    pub fn holding(&self, held: &ppds_raytrace::footprint::Footprint) -> WorkerNeed {
+        let below = self.available.saturating_sub(
+            self.scene_words
+                + self.stand_in_words
+                + self.list_words
+                + self.page_buffer_words
+                + self.animation_words,
+        );
+        WorkerNeed {
+            objects: held.objects,
+            peak_words: held.peak(),
+            permanent_words: held.permanent(),
+            cache_words: below.saturating_sub(held.permanent()),
+            fits: self.fits && held.peak() <= below && held.objects <= self.list_words,
+            ..self.clone()
+        }
+    }
+
     fn shortfall(&self) -> MemoryShortfall {
         MemoryShortfall {
             node: self.node,
@@ -1199,8 +1257,22 @@ fn root_bounds<W: Scalar>(scene: &Scene) -> ppds_root::Bounds<W> {
     ]
 }
 
+/// What a worker's memory sees of an object: its kind and, for a polygon, its vertex
+/// count (`ppds_raytrace::footprint`).
+pub(crate) fn shape_size(shape: &Shape) -> ppds_raytrace::footprint::ShapeSize {
+    use ppds_raytrace::footprint::ShapeSize;
+    match shape {
+        Shape::Sphere { .. } => ShapeSize::Sphere,
+        Shape::Cone { .. } => ShapeSize::Cone,
+        Shape::Polygon { vertices } => ShapeSize::Polygon {
+            vertices: vertices.len() as u32,
+        },
+        Shape::Patch { .. } => ShapeSize::Patch,
+    }
+}
+
 /// `x` as the firmware holds it after loading it from a message.
-fn stored<W: Scalar>(x: f64) -> W {
+pub(crate) fn stored<W: Scalar>(x: f64) -> W {
     W::from_words(W::from_f64(x).to_words())
 }
 
@@ -1311,9 +1383,9 @@ pub fn worker_memory_vm<W: Scalar>(
 /// [`worker_memory_vm`] for a run of `frames`. An animated worker first takes the page
 /// buffer (with pages) and its animation tables from the top of the permanent arena, for
 /// good, and builds its hierarchy in what is left (`ppds_node`, `Worker::run`; the net
-/// slots by the worker's own rule, `ppds_node::layout::animation_net_slots`). Objects
-/// that move into a worker's space in later frames are not foreseen: each frame may
-/// bring up to `MAX_XFER`, and a rebuild that runs out of memory stops the run then.
+/// slots by the worker's own rule, `ppds_node::layout::animation_net_slots`). This is
+/// the first frame's need; the objects later frames bring are `check_animation`'s
+/// (through [`WorkerNeed::holding`]).
 pub fn worker_memory_run<W: Scalar>(
     scene: &Scene,
     topology: &Topology,
@@ -1329,14 +1401,7 @@ pub fn worker_memory_run<W: Scalar>(
     let mut shapes: Vec<Vec<ShapeSize>> = vec![Vec::new(); n];
     for o in &scene.objects {
         let mask = ppds_root::assign::<W>(&bounds, &tiles, &root_box::<W>(&o.shape));
-        let size = match &o.shape {
-            Shape::Sphere { .. } => ShapeSize::Sphere,
-            Shape::Cone { .. } => ShapeSize::Cone,
-            Shape::Polygon { vertices } => ShapeSize::Polygon {
-                vertices: vertices.len() as u32,
-            },
-            Shape::Patch { .. } => ShapeSize::Patch,
-        };
+        let size = shape_size(&o.shape);
         for (node, s) in shapes.iter_mut().enumerate().take(n.min(128)) {
             if node != root && mask & (1u128 << node) != 0 {
                 s.push(size);
@@ -1861,7 +1926,14 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     .map_err(RunError::Encode)?;
     let vm = firmware.plan_vm(&scene, &topology, opts)?;
     firmware.preflight_vm(&scene, &topology, &vm, Frames::of(frames, opts.coherence))?;
-    check_first_moves::<F::Wire>(&scene, &topology, &motion, frames)?;
+    check_animation::<F::Wire>(
+        &scene,
+        &topology,
+        &motion,
+        frames,
+        vm.page_words,
+        opts.coherence,
+    )?;
     if opts.progress {
         eprintln!("ppds: virtual memory: {}", vm.describe());
     }

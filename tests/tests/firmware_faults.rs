@@ -330,14 +330,14 @@ fn run_with(steps: Vec<Step>, pages: u32) -> Run {
         .without_link_events()
         .with_cycle_limit(50_000_000);
     let mut net = Network::new(cfg);
+    let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
     for node in 0..topo.node_count() {
         let cfg = net_config(&topo, node);
         let map = c40::memmap::MemoryMap::PPDS;
         if node == topo.root() {
-            let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
             net.add_node(map, RootProg(RootConfig { net: cfg, tiles }));
         } else {
-            net.add_node(map, WorkerProg(WorkerConfig { net: cfg }, pages));
+            net.add_node(map, WorkerProg(WorkerConfig { net: cfg, tiles }, pages));
         }
     }
     net.wire(&topo, Default::default()).unwrap();

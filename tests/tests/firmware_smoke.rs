@@ -129,14 +129,14 @@ fn net_config(t: &Topology, me: usize) -> NetConfig {
 
 fn render(topo: &Topology, w: u32, h: u32) -> Vec<u32> {
     let mut net = Network::new(SimConfig::default().without_link_events());
+    let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
     for node in 0..topo.node_count() {
         let cfg = net_config(topo, node);
         let map = c40::memmap::MemoryMap::PPDS;
         if node == topo.root() {
-            let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
             net.add_node(map, RootProg(RootConfig { net: cfg, tiles }));
         } else {
-            net.add_node(map, WorkerProg(WorkerConfig { net: cfg }));
+            net.add_node(map, WorkerProg(WorkerConfig { net: cfg, tiles }));
         }
     }
     net.wire(topo, Default::default()).unwrap();
@@ -163,14 +163,14 @@ fn render(topo: &Topology, w: u32, h: u32) -> Vec<u32> {
 /// firmware computes.
 fn render_functional(topo: &Topology, w: u32, h: u32) -> Vec<u32> {
     let mut net = c40_sim::functional::FunctionalNetwork::new();
+    let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
     for node in 0..topo.node_count() {
         let cfg = net_config(topo, node);
         let map = c40::memmap::MemoryMap::PPDS;
         if node == topo.root() {
-            let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
             net.add_node(map, RootProg(RootConfig { net: cfg, tiles }));
         } else {
-            net.add_node(map, WorkerProg(WorkerConfig { net: cfg }));
+            net.add_node(map, WorkerProg(WorkerConfig { net: cfg, tiles }));
         }
     }
     net.wire(topo).unwrap();
@@ -271,14 +271,14 @@ fn timing_run() {
         let t0 = std::time::Instant::now();
         let topo = ppds_with(3);
         let mut net = Network::new(SimConfig::default().with_quantum(q).without_link_events());
+        let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
         for node in 0..topo.node_count() {
             let cfg = net_config(&topo, node);
             let map = c40::memmap::MemoryMap::PPDS;
             if node == topo.root() {
-                let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
                 net.add_node(map, RootProg(RootConfig { net: cfg, tiles }));
             } else {
-                net.add_node(map, WorkerProg(WorkerConfig { net: cfg }));
+                net.add_node(map, WorkerProg(WorkerConfig { net: cfg, tiles }));
             }
         }
         net.wire(&topo, Default::default()).unwrap();

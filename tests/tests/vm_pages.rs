@@ -21,6 +21,7 @@ use c40::memmap::Addr;
 use c40::{Machine, F40};
 use c40_sim::topology;
 use ppds_host::image::Image;
+use ppds_host::pc::motion::{Motion, MotionScript};
 use ppds_host::reference;
 use ppds_host::run::{self, RunError, RunOptions, RunSummary, ScalarKind, Vm};
 use ppds_raytrace::pager::{self, build_page, min_budget, stand_in, ROOT};
@@ -774,4 +775,200 @@ fn the_largest_coherent_animation_the_check_accepts_needs_a_halved_net_table_and
         Err(e) => assert!(e.to_string().contains("the worker's memory is full"), "{e}"),
         Ok(_) => panic!("thesis-{hi} ran, though the check refuses it"),
     }
+}
+
+/// Messages of type `kind` each node received over the run: (messages, words) by node.
+fn received(s: &RunSummary, kind: &str) -> Vec<(u64, u64)> {
+    let node = |end: &str| {
+        end.strip_prefix("node ")
+            .and_then(|r| r.split(' ').next())
+            .and_then(|n| n.parse::<usize>().ok())
+    };
+    let mut v = vec![(0, 0); 4];
+    for l in &s.report.totals.links {
+        for (to, msgs) in [
+            (&l.ends[1], &l.messages_a_to_b),
+            (&l.ends[0], &l.messages_b_to_a),
+        ] {
+            if let Some(n) = node(to) {
+                for m in msgs.iter().filter(|m| m.kind == kind) {
+                    v[n].0 += m.messages;
+                    v[n].1 += m.words;
+                }
+            }
+        }
+    }
+    v
+}
+
+/// Runs `opts` on the PPDS and checks that the PC's replay of who holds each moving
+/// sphere (`run::animation_holders`, what the check before the run counts) gives, per
+/// node, the MOVEDATA entries, XFER transfers and UPDATE pairs the emulated run sent
+/// (summed over the run: a report frame ends when the PC has the frame, and the root
+/// sends the next frame's MOVEDATA before that). Returns the run and the transfers.
+fn replay_agrees(opts: &RunOptions, motion: &Motion) -> (RunSummary, u64) {
+    use ppds_protocol::HEADER_WORDS;
+    let s = run::run(opts).unwrap_or_else(|e| panic!("{:?}: {e}", opts.scene));
+    let (scene, _, _) = run::load_scene(opts.scene.as_deref()).unwrap();
+    let frames = opts.frames.unwrap();
+    let h = run::animation_holders::<F40>(&scene, &topology::ppds(), motion, frames).unwrap();
+    assert_eq!(h.len() as u32, frames - 1);
+    let h_words = HEADER_WORDS as u64;
+    let per = 1 + 3 * <F40 as c40::Scalar>::WORDS as u64; // id and centre
+    let (md, xf, up) = (
+        received(&s, "MOVEDATA"),
+        received(&s, "XFER"),
+        received(&s, "UPDATE"),
+    );
+    let sum = |f: fn(&ppds_host::holders::FrameHolders, usize) -> u32, node: usize| -> u64 {
+        h.iter().map(|fr| f(fr, node) as u64).sum()
+    };
+    for node in 1..4 {
+        let entries = (md[node].1 - h_words * md[node].0) / per;
+        assert_eq!(
+            entries,
+            sum(|f, n| f.moved[n], node),
+            "node {node} MOVEDATA"
+        );
+        assert_eq!(
+            xf[node].0,
+            sum(|f, n| f.transfers_in[n], node),
+            "node {node} XFER"
+        );
+    }
+    let pairs = (up[0].1 - h_words * up[0].0) / 2;
+    let changes: u64 = (1..4)
+        .map(|n| sum(|f, n| f.dropped[n] + f.added[n], n))
+        .sum();
+    assert_eq!(pairs, changes, "UPDATE pairs (drops and takes)");
+    let transfers = (1..4).map(|n| xf[n].0).sum();
+    eprintln!(
+        "{:?}: {} frames, MOVEDATA entries {:?}, transfers {transfers}, UPDATE pairs {pairs}",
+        opts.scene
+            .as_ref()
+            .map(|p| p.file_name().unwrap().to_owned()),
+        frames,
+        (1..4)
+            .map(|n| (md[n].1 - h_words * md[n].0) / per)
+            .collect::<Vec<_>>()
+    );
+    (s, transfers)
+}
+
+/// thesis-20 at speed 5 over ten frames and balls-3 with 60 spheres at speed 2: the
+/// PC's replay counts what the workers and the root do, frame by frame, so the check
+/// before the run refuses exactly the animations whose tables would overflow.
+#[test]
+fn the_pcs_replay_of_who_holds_each_moving_sphere_counts_what_the_run_sends() {
+    let thesis = RunOptions {
+        frames: Some(10),
+        size: Some((32, 24)),
+        speed: 5.0,
+        progress: false,
+        ..RunOptions::default()
+    };
+    let balls = RunOptions {
+        scene: Some(balls_file(3)),
+        frames: Some(5),
+        size: Some((16, 12)),
+        moving: Some(60),
+        speed: 2.0,
+        progress: false,
+        ..RunOptions::default()
+    };
+    for opts in [thesis, balls] {
+        let motion = Motion::Random {
+            seed: opts.seed,
+            speed: opts.speed,
+            moving: opts.moving,
+        };
+        let (_, transfers) = replay_agrees(&opts, &motion);
+        assert!(transfers > 0, "{:?}: no sphere changed hands", opts.scene);
+    }
+    // 200 of balls-3's spheres at speed 1: 51 transfers into node 3 in frame 2 stopped
+    // the run there ("XFER inbox full"); now refused before it, naming frame and node.
+    let many = RunOptions {
+        scene: Some(balls_file(3)),
+        frames: Some(2),
+        size: Some((16, 12)),
+        moving: Some(200),
+        progress: false,
+        ..RunOptions::default()
+    };
+    match run::run(&many) {
+        Err(RunError::Options(e)) => {
+            assert!(e.contains("in frame 2, node 3 would receive 51"), "{e}");
+            assert!(e.contains("XFER inbox"), "{e}");
+        }
+        other => panic!(
+            "balls-3, 200 moving: {:?}",
+            other.map(|s| s.report.frames.len())
+        ),
+    }
+}
+
+/// A scene the equal split cannot hold (6000 small spheres in one corner of its bounds)
+/// gets the balanced split, whose edges the root burns in. The workers decide where a
+/// moved sphere goes by the same edges (`WorkerConfig::tiles`). Before they did, they
+/// used the equal split's: node 3 dropped the moved spheres of its own tile, taking them
+/// for node 2's, node 2 did not take them, and frame 2 lost them. Here 40 larger spheres
+/// move by a script, those of node 2's tile into node 3's: the replay counts the
+/// messages the run sends (with the equal split's edges node 3 got 0 of 9 transfers),
+/// and frame 2 is the one-frame render of the moved scene (with those edges it was not).
+#[test]
+fn a_balanced_split_moves_spheres_by_its_own_edges() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let scene_text = |shift: f64| {
+        let mut t = String::from(
+            "v\nfrom 5 3 20\nat 5 0 0\nup 0 1 0\nangle 40\nhither 1\nresolution 32 24\n\
+             b 0.1 0.1 0.1\nl 5 10 10\nf 0.8 0.6 0.2 0.7 0.3 10 0 1\n",
+        );
+        let mut x = 12345u64;
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for i in 0..6000 {
+            let p = [1.5 * next(), 4.0 * next() - 2.0, 4.0 * next() - 2.0];
+            let dx = if i < 40 { shift } else { 0.0 };
+            let r = if i < 40 { 0.25 } else { 0.02 };
+            t += &format!("s {:.3} {:.3} {:.3} {r}\n", p[0] + dx, p[1], p[2]);
+        }
+        t + "s 10 0 0 0.5\n"
+    };
+    let (path, moved) = (
+        dir.join("corner-6000.nff"),
+        dir.join("corner-6000-moved.nff"),
+    );
+    std::fs::write(&path, scene_text(0.0)).unwrap();
+    std::fs::write(&moved, scene_text(3.0)).unwrap();
+    let script = dir.join("corner-6000-motion.txt");
+    let lines: String = (1..=40).map(|id| format!("2 {id} by 3 0 0\n")).collect();
+    std::fs::write(&script, lines).unwrap();
+
+    let (scene, _, _) = run::load_scene(Some(&path)).unwrap();
+    let tiles = run::partition::<F40>(&scene, &topology::ppds());
+    assert!(
+        tiles.cuts.is_some(),
+        "the corner scene should need the balanced split"
+    );
+    let opts = RunOptions {
+        scene: Some(path),
+        frames: Some(2),
+        size: Some((32, 24)),
+        motion: Some(script.clone()),
+        keep_frames: true,
+        progress: false,
+        ..RunOptions::default()
+    };
+    let motion = Motion::Script(MotionScript::read_file(&script).unwrap());
+    let (s, transfers) = replay_agrees(&opts, &motion);
+    assert!(transfers > 0, "no sphere changed hands");
+    let fresh = render(moved, 3, (32, 24), None, None);
+    assert!(
+        s.frames[1].image == fresh.frames[0].image,
+        "frame 2 differs from a render of the moved scene"
+    );
 }

@@ -193,6 +193,7 @@ fn set_insert<M: Machine>(m: &mut M, set: Addr, len: u32, id: u32) -> u32 {
 pub(crate) fn next_scene<S: Scalar, M: Machine>(
     m: &mut M,
     net: &NetConfig,
+    tiles: &Tiles,
     mb: &Mailbox,
     scene: &Scene,
     frame: u32,
@@ -212,7 +213,6 @@ pub(crate) fn next_scene<S: Scalar, M: Machine>(
         m.write(CACHE_TABLE + node * CACHE_ENTRY, CACHE_EMPTY);
     }
     let view = View::<S>::load(m, scene.view);
-    let tiles = Tiles::for_network(net.nodes, net.root);
     let mut bounds = [[S::zero(); 2]; 3];
     for (axis, pair) in bounds.iter_mut().enumerate() {
         pair[0] = m.load(G_BOUNDS + axis as u32 * w);
@@ -258,8 +258,8 @@ pub(crate) fn next_scene<S: Scalar, M: Machine>(
             let r = project(m, &view, &new);
             push_rect(m, &mut rects, r);
         }
-        let was = assign(&bounds, &tiles, &old);
-        let now = assign(&bounds, &tiles, &new);
+        let was = assign(&bounds, tiles, &old);
+        let now = assign(&bounds, tiles, &new);
         let targets = now & neighbours & !was & !me_bit;
         if targets != 0 {
             let len = match record_words::<S, M>(m, addr) {

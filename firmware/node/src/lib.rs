@@ -57,6 +57,11 @@ use ppds_raytrace::{
 pub struct WorkerConfig {
     /// The network as this worker sees it.
     pub net: NetConfig,
+    /// The division of space, the same the root's configuration holds
+    /// (`ppds_root::RootConfig::tiles`): a moved object's containment checks
+    /// (`anim::next_scene`) must cut space where the root assigned the objects, or a
+    /// balanced split's objects are transferred by the equal split's edges.
+    pub tiles: ppds_protocol::tiles::Tiles,
 }
 
 /// The worker program.
@@ -93,6 +98,7 @@ impl<S: Scalar> Worker<S> {
     /// Runs the worker until the root sends STOP.
     pub fn run<M: Machine>(self, m: &mut M) {
         let net = self.cfg.net;
+        let tiles = self.cfg.tiles;
         let pages = self.pages;
         net.save(m, CFG);
         for a in G..G + G_WORDS {
@@ -255,7 +261,7 @@ impl<S: Scalar> Worker<S> {
                 let next = m.read(G_NFRAME);
                 if next > frame && animated {
                     frame = next;
-                    anim::next_scene::<S, M>(m, &net, &mb, &scene, frame, coherence);
+                    anim::next_scene::<S, M>(m, &net, &tiles, &mb, &scene, frame, coherence);
                     continue;
                 }
                 break;

@@ -19,7 +19,8 @@
 //! 1/W of the objects (plus those on its edges), however the scene is laid out. The tile
 //! grid, ownership, neighbours and image tiles stay as they are; only the space each tile
 //! covers changes. The PC computes the edges from the scene and burns them into the
-//! root's configuration, as it does the grid.
+//! root's configuration and the workers', as it does the grid: the root assigns the
+//! objects by them, and a worker decides by them where a moved object goes.
 //!
 //! The image is cut into the same grid: image tile `t` is the part of the image that
 //! tile `t` of space projects to for a camera looking down −z with +y up, as the thesis's

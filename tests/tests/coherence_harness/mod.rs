@@ -306,14 +306,14 @@ pub fn run(cfg: &Config) -> Run {
         sim = sim.with_quantum(q);
     }
     let mut net = Network::new(sim);
+    let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
     for node in 0..topo.node_count() {
         let nc = net_config(topo, node);
         let map = c40::memmap::MemoryMap::PPDS;
         if node == topo.root() {
-            let tiles = Tiles::for_network(topo.node_count() as u32, topo.root() as u32);
             net.add_node(map, RootProg(RootConfig { net: nc, tiles }));
         } else {
-            net.add_node(map, WorkerProg(WorkerConfig { net: nc }));
+            net.add_node(map, WorkerProg(WorkerConfig { net: nc, tiles }));
         }
     }
     net.wire(topo, Default::default()).unwrap();
