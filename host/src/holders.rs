@@ -56,7 +56,8 @@ fn worker_slabs<W: Scalar>(center: [W; 3], radius: W) -> Bounds<W> {
 /// Replays frames 2 … of an animation on `topology` with the division of space `tiles`
 /// (the run's, `run::partition`): `bounds` are the root's scene bounds
 /// (`run::root_bounds`), `initial` each object's holder mask as the root assigns it
-/// (`run`'s `root_box` through `assign`), `moves` the motion (`Motion::frame_moves`).
+/// (`run`'s `root_box` through `assign`), in the order of `scene.objects`, `moves` the
+/// motion (`Motion::frame_moves`).
 pub fn replay<W: Scalar>(
     scene: &Scene,
     topology: &Topology,
@@ -102,10 +103,13 @@ pub fn replay<W: Scalar>(
         .iter()
         .map(|&(_, c)| [c.x, c.y, c.z].map(stored::<W>))
         .collect();
-    let mut holders: Vec<u128> = table
+    let first: BTreeMap<u32, u128> = scene
+        .objects
         .iter()
-        .map(|&(id, _)| initial[id as usize - 1])
+        .zip(initial)
+        .map(|(o, &mask)| (o.id, mask))
         .collect();
+    let mut holders: Vec<u128> = table.iter().map(|&(id, _)| first[&id]).collect();
 
     let mut out = Vec::with_capacity(moves.len());
     for (k, frame_moves) in moves.iter().enumerate() {

@@ -770,7 +770,7 @@ impl<T: Scalar> Firmware for Thesis<T> {
         frames: Frames,
     ) -> Result<(), RunError> {
         check_root_limits::<T>(scene)?;
-        let tiles = partition::<T>(scene, topology);
+        let tiles = partition_run::<T>(scene, topology, frames);
         check_tile_widths(scene, &tiles)?;
         for need in worker_memory_run::<T>(scene, topology, &tiles, vm.page_words, frames) {
             if !need.fits {
@@ -820,18 +820,22 @@ fn check_animation<W: Scalar>(
     if frames < 2 {
         return Ok(());
     }
-    let tiles = partition::<W>(scene, topology);
-    let needs = worker_memory_run::<W>(
-        scene,
-        topology,
-        &tiles,
-        page_words,
-        Frames::of(frames, coherence),
-    );
-    for f in animation_holders::<W>(scene, topology, motion, frames)? {
+    let run = Frames::of(frames, coherence);
+    let tiles = partition_run::<W>(scene, topology, run);
+    let needs = worker_memory_run::<W>(scene, topology, &tiles, page_words, run);
+    // What the user can change: the random motion's count and speed, or the script.
+    let fewer = match motion {
+        Motion::Random { .. } => "move fewer spheres (--moving N)",
+        Motion::Script(_) => "move fewer spheres in that frame of the motion script",
+    };
+    let slower = match motion {
+        Motion::Random { .. } => "fewer (--moving N) or more slowly (--speed)",
+        Motion::Script(_) => "fewer or by less in that frame of the motion script",
+    };
+    for f in animation_holders::<W>(scene, topology, motion, frames, coherence)? {
         if let Some((node, &h)) = f.moved.iter().enumerate().find(|&(_, &h)| h > MAX_MOVED) {
             return Err(RunError::Options(format!(
-                "frame {} moves {} spheres, and node {node} holds {h} of them, more than the {MAX_MOVED} a worker takes in a frame (its MOVEDATA table); move fewer (--moving N) or spread the scene over more workers (--nodes)",
+                "frame {} moves {} spheres, and node {node} holds {h} of them, more than the {MAX_MOVED} a worker takes in a frame (its MOVEDATA table); {fewer} or spread the scene over more workers (--nodes)",
                 f.frame, f.moved_total
             )));
         }
@@ -842,7 +846,7 @@ fn check_animation<W: Scalar>(
             .find(|&(_, &x)| x > MAX_XFER)
         {
             return Err(RunError::Options(format!(
-                "in frame {}, node {node} would receive {x} moving spheres from its neighbours, more than the {MAX_XFER} transfers a worker takes in a frame (its XFER inbox); move fewer (--moving N) or more slowly (--speed)",
+                "in frame {}, node {node} would receive {x} transfers of moving spheres from its neighbours (one per sender and sphere), more than the {MAX_XFER} a worker takes in a frame (its XFER inbox); move spheres {slower}",
                 f.frame
             )));
         }
@@ -854,7 +858,7 @@ fn check_animation<W: Scalar>(
                 if !later.fits {
                     let mut e = later.shortfall();
                     e.detail = format!(
-                        "in frame {}, when the motion has brought it {} objects ({} at the start): {}",
+                        "in frame {}, when it holds {} objects ({} at the start; {fewer}): {}",
                         f.frame, held.objects, need.objects, e.detail
                     );
                     return Err(RunError::Memory(e));
@@ -865,9 +869,9 @@ fn check_animation<W: Scalar>(
     Ok(())
 }
 
-/// Who holds which moving sphere in frames 2 to `frames` of `motion` on `topology`
-/// ([`crate::holders::replay`] over the run's division of space, the root's bounds and
-/// its first assignment of the objects).
+/// Who holds which moving sphere in frames 2 to `frames` of `motion` on `topology`, with
+/// or without `coherence` ([`crate::holders::replay`] over the run's division of space,
+/// the root's bounds and its first assignment of the objects).
 ///
 /// # Errors
 /// A motion script that does not fit the scene or the run.
@@ -876,11 +880,12 @@ pub fn animation_holders<W: Scalar>(
     topology: &Topology,
     motion: &Motion,
     frames: u32,
+    coherence: bool,
 ) -> Result<Vec<crate::holders::FrameHolders>, RunError> {
     let moves = motion
         .frame_moves::<W>(scene, frames)
         .map_err(RunError::Motion)?;
-    let tiles = partition::<W>(scene, topology);
+    let tiles = partition_run::<W>(scene, topology, Frames::of(frames, coherence));
     let bounds = root_bounds::<W>(scene);
     let initial: Vec<u128> = scene
         .objects
@@ -949,8 +954,8 @@ pub fn plan_vm<W: Scalar>(
         Some(Vm::Whole) => VmPlan::whole("--vm whole"),
         Some(Vm::Pages) => pages("--vm pages".into()),
         None => {
-            let tiles = partition::<W>(scene, topology);
             let frames = Frames::of(run_frames(opts), opts.coherence);
+            let tiles = partition_run::<W>(scene, topology, frames);
             let needs = worker_memory_run::<W>(scene, topology, &tiles, 0, frames);
             // The worst pair: the largest excess of a permanent memory over a cache.
             let mut worst: Option<(usize, u64, usize, u64)> = None;
@@ -1315,9 +1320,18 @@ pub fn worker_memory<W: Scalar>(scene: &Scene, topology: &Topology) -> Vec<Worke
 /// (§4.4.2) when every worker's part fits its memory, else the balanced split by object
 /// count (`Tiles::balanced`, over the objects' box centres as the root computes them).
 pub fn partition<W: Scalar>(scene: &Scene, topology: &Topology) -> Tiles {
+    partition_run::<W>(scene, topology, Frames::One)
+}
+
+/// [`partition`] for a run of `frames`: the equal split when every worker's part fits
+/// the memory it has in such a run (an animated worker keeps its animation tables for
+/// good, [`worker_memory_run`]), else the balanced split. An animation whose equal split
+/// fits one frame but not the tables was refused before, though the balanced split
+/// could hold it.
+pub fn partition_run<W: Scalar>(scene: &Scene, topology: &Topology, frames: Frames) -> Tiles {
     let (n, root) = (topology.node_count() as u32, topology.root() as u32);
     let plain = Tiles::for_network(n, root);
-    if worker_memory_on::<W>(scene, topology, &plain)
+    if worker_memory_run::<W>(scene, topology, &plain, 0, frames)
         .iter()
         .all(|w| w.fits)
     {
@@ -1987,7 +2001,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     )
     .with_motion(motion_messages);
     let card = Card::new(pc, opts.printer_rate).map_err(RunError::Options)?;
-    let tiles = partition::<F::Wire>(&scene, &topology);
+    let tiles = partition_run::<F::Wire>(&scene, &topology, Frames::of(frames, opts.coherence));
 
     if opts.backend == Backend::Functional {
         let info = RunInfo {

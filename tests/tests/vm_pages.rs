@@ -777,28 +777,39 @@ fn the_largest_coherent_animation_the_check_accepts_needs_a_halved_net_table_and
     }
 }
 
-/// Messages of type `kind` each node received over the run: (messages, words) by node.
-fn received(s: &RunSummary, kind: &str) -> Vec<(u64, u64)> {
+/// Messages of type `kind` over the run's links: (messages, words) by sender and
+/// receiver (node ids of the PPDS; the card's link is left out).
+fn flows(s: &RunSummary, kind: &str) -> [[(u64, u64); 4]; 4] {
     let node = |end: &str| {
         end.strip_prefix("node ")
             .and_then(|r| r.split(' ').next())
             .and_then(|n| n.parse::<usize>().ok())
     };
-    let mut v = vec![(0, 0); 4];
+    let mut v = [[(0, 0); 4]; 4];
     for l in &s.report.totals.links {
-        for (to, msgs) in [
-            (&l.ends[1], &l.messages_a_to_b),
-            (&l.ends[0], &l.messages_b_to_a),
-        ] {
-            if let Some(n) = node(to) {
-                for m in msgs.iter().filter(|m| m.kind == kind) {
-                    v[n].0 += m.messages;
-                    v[n].1 += m.words;
-                }
+        let (Some(a), Some(b)) = (node(&l.ends[0]), node(&l.ends[1])) else {
+            continue;
+        };
+        for (from, to, msgs) in [(a, b, &l.messages_a_to_b), (b, a, &l.messages_b_to_a)] {
+            for m in msgs.iter().filter(|m| m.kind == kind) {
+                v[from][to].0 += m.messages;
+                v[from][to].1 += m.words;
             }
         }
     }
     v
+}
+
+/// [`flows`] summed by receiver.
+fn received(s: &RunSummary, kind: &str) -> Vec<(u64, u64)> {
+    let f = flows(s, kind);
+    (0..4)
+        .map(|to| {
+            (0..4).fold((0, 0), |(m, w), from| {
+                (m + f[from][to].0, w + f[from][to].1)
+            })
+        })
+        .collect()
 }
 
 /// Runs `opts` on the PPDS and checks that the PC's replay of who holds each moving
@@ -811,14 +822,16 @@ fn replay_agrees(opts: &RunOptions, motion: &Motion) -> (RunSummary, u64) {
     let s = run::run(opts).unwrap_or_else(|e| panic!("{:?}: {e}", opts.scene));
     let (scene, _, _) = run::load_scene(opts.scene.as_deref()).unwrap();
     let frames = opts.frames.unwrap();
-    let h = run::animation_holders::<F40>(&scene, &topology::ppds(), motion, frames).unwrap();
+    let h =
+        run::animation_holders::<F40>(&scene, &topology::ppds(), motion, frames, opts.coherence)
+            .unwrap();
     assert_eq!(h.len() as u32, frames - 1);
     let h_words = HEADER_WORDS as u64;
     let per = 1 + 3 * <F40 as c40::Scalar>::WORDS as u64; // id and centre
     let (md, xf, up) = (
         received(&s, "MOVEDATA"),
         received(&s, "XFER"),
-        received(&s, "UPDATE"),
+        flows(&s, "UPDATE"),
     );
     let sum = |f: fn(&ppds_host::holders::FrameHolders, usize) -> u32, node: usize| -> u64 {
         h.iter().map(|fr| f(fr, node) as u64).sum()
@@ -836,11 +849,18 @@ fn replay_agrees(opts: &RunOptions, motion: &Motion) -> (RunSummary, u64) {
             "node {node} XFER"
         );
     }
-    let pairs = (up[0].1 - h_words * up[0].0) / 2;
-    let changes: u64 = (1..4)
-        .map(|n| sum(|f, n| f.dropped[n] + f.added[n], n))
-        .sum();
-    assert_eq!(pairs, changes, "UPDATE pairs (drops and takes)");
+    // Each worker's UPDATEs to the root: a pair per sphere dropped or taken in.
+    let mut pairs = 0;
+    for node in 1..4 {
+        let (m, w) = up[node][0];
+        let p = (w - h_words * m) / 2;
+        assert_eq!(
+            p,
+            sum(|f, n| f.dropped[n] + f.added[n], node),
+            "node {node} UPDATE pairs (drops and takes)"
+        );
+        pairs += p;
+    }
     let transfers = (1..4).map(|n| xf[n].0).sum();
     eprintln!(
         "{:?}: {} frames, MOVEDATA entries {:?}, transfers {transfers}, UPDATE pairs {pairs}",
@@ -907,6 +927,29 @@ fn the_pcs_replay_of_who_holds_each_moving_sphere_counts_what_the_run_sends() {
     }
 }
 
+/// `n` spheres in one corner of the scene's bounds (x from 0 to 1.5 of a scene 10.5
+/// wide: the equal split gives them all to two workers), the first 40 larger (0.25) and
+/// moved by `shift` along x, the rest small (0.02), and one sphere far off.
+fn corner_scene(n: usize, shift: f64) -> String {
+    let mut t = String::from(
+        "v\nfrom 5 3 20\nat 5 0 0\nup 0 1 0\nangle 40\nhither 1\nresolution 32 24\n\
+         b 0.1 0.1 0.1\nl 5 10 10\nf 0.8 0.6 0.2 0.7 0.3 10 0 1\n",
+    );
+    let mut x = 12345u64;
+    let mut next = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for i in 0..n {
+        let p = [1.5 * next(), 4.0 * next() - 2.0, 4.0 * next() - 2.0];
+        let (dx, r) = if i < 40 { (shift, 0.25) } else { (0.0, 0.02) };
+        t += &format!("s {:.3} {:.3} {:.3} {r}\n", p[0] + dx, p[1], p[2]);
+    }
+    t + "s 10 0 0 0.5\n"
+}
+
 /// A scene the equal split cannot hold (6000 small spheres in one corner of its bounds)
 /// gets the balanced split, whose edges the root burns in. The workers decide where a
 /// moved sphere goes by the same edges (`WorkerConfig::tiles`). Before they did, they
@@ -918,32 +961,12 @@ fn the_pcs_replay_of_who_holds_each_moving_sphere_counts_what_the_run_sends() {
 #[test]
 fn a_balanced_split_moves_spheres_by_its_own_edges() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-    let scene_text = |shift: f64| {
-        let mut t = String::from(
-            "v\nfrom 5 3 20\nat 5 0 0\nup 0 1 0\nangle 40\nhither 1\nresolution 32 24\n\
-             b 0.1 0.1 0.1\nl 5 10 10\nf 0.8 0.6 0.2 0.7 0.3 10 0 1\n",
-        );
-        let mut x = 12345u64;
-        let mut next = || {
-            x = x
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (x >> 11) as f64 / (1u64 << 53) as f64
-        };
-        for i in 0..6000 {
-            let p = [1.5 * next(), 4.0 * next() - 2.0, 4.0 * next() - 2.0];
-            let dx = if i < 40 { shift } else { 0.0 };
-            let r = if i < 40 { 0.25 } else { 0.02 };
-            t += &format!("s {:.3} {:.3} {:.3} {r}\n", p[0] + dx, p[1], p[2]);
-        }
-        t + "s 10 0 0 0.5\n"
-    };
     let (path, moved) = (
         dir.join("corner-6000.nff"),
         dir.join("corner-6000-moved.nff"),
     );
-    std::fs::write(&path, scene_text(0.0)).unwrap();
-    std::fs::write(&moved, scene_text(3.0)).unwrap();
+    std::fs::write(&path, corner_scene(6000, 0.0)).unwrap();
+    std::fs::write(&moved, corner_scene(6000, 3.0)).unwrap();
     let script = dir.join("corner-6000-motion.txt");
     let lines: String = (1..=40).map(|id| format!("2 {id} by 3 0 0\n")).collect();
     std::fs::write(&script, lines).unwrap();
@@ -971,4 +994,34 @@ fn a_balanced_split_moves_spheres_by_its_own_edges() {
         s.frames[1].image == fresh.frames[0].image,
         "frame 2 differs from a render of the moved scene"
     );
+}
+
+/// The split is chosen for the run's frames (`run::partition_run`): 5000 corner spheres
+/// fit the equal split for one frame, but not with the animation tables an animation
+/// keeps, while the balanced split holds them. Until 2026-12-15 the split was
+/// chosen by one frame's fit, and the animation was refused ("the scene does not fit").
+#[test]
+fn an_animation_gets_the_balanced_split_when_the_equal_one_cannot_hold_its_tables() {
+    use run::Frames;
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("corner-5000.nff");
+    std::fs::write(&path, corner_scene(5000, 0.0)).unwrap();
+    let (scene, _, _) = run::load_scene(Some(&path)).unwrap();
+    let ppds = topology::ppds();
+    let anim = Frames::Animated { coherence: false };
+    assert!(run::partition::<F40>(&scene, &ppds).cuts.is_none());
+    let plain = ppds_root::Tiles::for_network(4, 0);
+    let equal = run::worker_memory_run::<F40>(&scene, &ppds, &plain, 0, anim);
+    assert!(equal.iter().any(|n| !n.fits), "{equal:?}");
+    let tiles = run::partition_run::<F40>(&scene, &ppds, anim);
+    assert!(tiles.cuts.is_some());
+    let opts = RunOptions {
+        scene: Some(path),
+        frames: Some(2),
+        size: Some((16, 12)),
+        moving: Some(2),
+        progress: false,
+        ..RunOptions::default()
+    };
+    let s = run::run(&opts).unwrap_or_else(|e| panic!("corner-5000, 2 frames: {e}"));
+    assert_eq!(s.report.frames.len(), 2);
 }
