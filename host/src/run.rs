@@ -829,8 +829,12 @@ fn check_animation<W: Scalar>(
         Motion::Script(_) => "move fewer spheres in that frame of the motion script",
     };
     let slower = match motion {
-        Motion::Random { .. } => "fewer (--moving N) or more slowly (--speed)",
-        Motion::Script(_) => "fewer or by less in that frame of the motion script",
+        Motion::Random { .. } => {
+            "move fewer spheres (--moving N) or move them more slowly (--speed)"
+        }
+        Motion::Script(_) => {
+            "move fewer spheres, or move them by less, in that frame of the motion script"
+        }
     };
     for f in animation_holders::<W>(scene, topology, motion, frames, coherence)? {
         if let Some((node, &h)) = f.moved.iter().enumerate().find(|&(_, &h)| h > MAX_MOVED) {
@@ -846,7 +850,7 @@ fn check_animation<W: Scalar>(
             .find(|&(_, &x)| x > MAX_XFER)
         {
             return Err(RunError::Options(format!(
-                "in frame {}, node {node} would receive {x} transfers of moving spheres from its neighbours (one per sender and sphere), more than the {MAX_XFER} a worker takes in a frame (its XFER inbox); move spheres {slower}",
+                "in frame {}, node {node} would receive {x} transfers of moving spheres from its neighbours (one per sender and sphere), more than the {MAX_XFER} a worker takes in a frame (its XFER inbox); {slower}",
                 f.frame
             )));
         }
