@@ -563,6 +563,24 @@ pub trait Firmware {
         let _ = (vm, frames);
         self.preflight(scene, topology)
     }
+
+    /// Checks, before rendering, every later frame of an animation of `frames` frames
+    /// with `motion` (by default nothing: the thesis firmware's tables are its own).
+    ///
+    /// # Errors
+    /// The first frame whose tables or memory would overflow on some worker.
+    fn preflight_animation(
+        &self,
+        scene: &Scene,
+        topology: &Topology,
+        vm: &VmPlan,
+        motion: &Motion,
+        frames: u32,
+        coherence: bool,
+    ) -> Result<(), RunError> {
+        let _ = (scene, topology, vm, motion, frames, coherence);
+        Ok(())
+    }
 }
 
 /// Image pixels per cycle of quantum on a fully connected network with whole memories:
@@ -778,6 +796,18 @@ impl<T: Scalar> Firmware for Thesis<T> {
             }
         }
         Ok(())
+    }
+
+    fn preflight_animation(
+        &self,
+        scene: &Scene,
+        topology: &Topology,
+        vm: &VmPlan,
+        motion: &Motion,
+        frames: u32,
+        coherence: bool,
+    ) -> Result<(), RunError> {
+        check_animation::<T>(scene, topology, motion, frames, vm.page_words, coherence)
     }
 }
 
@@ -1944,14 +1974,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
     .map_err(RunError::Encode)?;
     let vm = firmware.plan_vm(&scene, &topology, opts)?;
     firmware.preflight_vm(&scene, &topology, &vm, Frames::of(frames, opts.coherence))?;
-    check_animation::<F::Wire>(
-        &scene,
-        &topology,
-        &motion,
-        frames,
-        vm.page_words,
-        opts.coherence,
-    )?;
+    firmware.preflight_animation(&scene, &topology, &vm, &motion, frames, opts.coherence)?;
     if opts.progress {
         eprintln!("ppds: virtual memory: {}", vm.describe());
     }

@@ -1025,3 +1025,82 @@ fn an_animation_gets_the_balanced_split_when_the_equal_one_cannot_hold_its_table
     let s = run::run(&opts).unwrap_or_else(|e| panic!("corner-5000, 2 frames: {e}"));
     assert_eq!(s.report.frames.len(), 2);
 }
+
+/// 32 spheres in node 2's tile (listed first, so that they can move) and `n3` small ones
+/// in node 3's, on the equal split of the PPDS (two spheres mark the corners of the
+/// bounds).
+fn crowded_scene(n3: usize) -> String {
+    let mut t = String::from(
+        "v\nfrom 5 0 20\nat 5 0 0\nup 0 1 0\nangle 40\nhither 1\nresolution 16 12\n\
+         b 0.1 0.1 0.1\nl 5 10 10\nf 0.8 0.6 0.2 0.7 0.3 10 0 1\n",
+    );
+    let mut x = 777u64;
+    let mut next = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut sphere = |x0: f64, r: f64| {
+        let p = [x0 + 3.0 * next(), -1.0 - 3.0 * next(), 4.0 * next() - 2.0];
+        format!("s {:.3} {:.3} {:.3} {r}\n", p[0], p[1], p[2])
+    };
+    for _ in 0..32 {
+        t += &sphere(1.0, 0.05);
+    }
+    for _ in 0..n3 {
+        t += &sphere(6.0, 0.02);
+    }
+    t + "s 0.5 4.5 0 0.1\ns 9.5 -4.5 0 0.1\n"
+}
+
+/// The check of later frames' memory is exact at its boundary. Node 3 of the crowded
+/// scene (2451 objects) fits an animation's first frame; a script moves `m` of node 2's
+/// spheres into its space in frame 2, so it rebuilds over 2451 + `m` objects. The check
+/// (`WorkerNeed::holding`) accepts 14, which run both frames; it refuses 15, naming
+/// frame 2 and node 3, and without the check (`Unchecked`) the firmware stops there.
+#[test]
+fn the_check_of_later_frames_memory_is_exact_where_a_rebuild_stops_fitting() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let path = dir.join("crowded-2450.nff");
+    std::fs::write(&path, crowded_scene(2450)).unwrap();
+    let opts = |m: u32| {
+        let script = dir.join(format!("crowded-2450-move-{m}.txt"));
+        let lines: String = (1..=m).map(|id| format!("2 {id} by 5 0 0\n")).collect();
+        std::fs::write(&script, lines).unwrap();
+        RunOptions {
+            scene: Some(path.clone()),
+            frames: Some(2),
+            size: Some((16, 12)),
+            motion: Some(script),
+            vm: Some(Vm::Whole),
+            progress: false,
+            ..RunOptions::default()
+        }
+    };
+    let s = run::run(&opts(14)).unwrap_or_else(|e| panic!("14 spheres in: {e}"));
+    assert_eq!(s.report.frames.len(), 2);
+    let s = run::run_with(&opts(14), &Unchecked(run::Thesis::new())).unwrap();
+    assert_eq!(s.report.frames.len(), 2);
+    match run::run(&opts(15)) {
+        Err(RunError::Memory(e)) => {
+            assert_eq!(e.node, 3, "{e}");
+            assert_eq!(e.objects, 2466, "{e}");
+            assert!(
+                e.detail
+                    .starts_with("in frame 2, when it holds 2466 objects"),
+                "{e}"
+            );
+        }
+        other => panic!("15 spheres in: {:?}", other.map(|s| s.report.frames.len())),
+    }
+    match run::run_with(&opts(15), &Unchecked(run::Thesis::new())) {
+        Err(e) => {
+            let text = e.to_string();
+            assert!(text.contains("after 1 of 2 frames: node 3"), "{text}");
+            assert!(text.contains("the worker's memory is full"), "{text}");
+            eprintln!("15 spheres in, unchecked: {text}");
+        }
+        Ok(s) => panic!("15 spheres in, unchecked: {} frames", s.report.frames.len()),
+    }
+}
