@@ -1296,6 +1296,80 @@ fn root_bounds<W: Scalar>(scene: &Scene) -> ppds_root::Bounds<W> {
     ]
 }
 
+/// Numbers of `scene` that the firmware's scalar `W` cannot hold: beyond its range
+/// (they saturate, `F40::from_f64`: the C40's and f32's largest is about 3.4e38) or so
+/// small they become zero. The PC sends them as the board holds them, so the frames
+/// are not of the scene as written; one warning per number, naming where it is (the
+/// run prints them with the scene's other warnings and keeps them in its summary).
+pub fn scene_range_warnings<W: Scalar>(scene: &Scene) -> Vec<String> {
+    fn check<W: Scalar>(out: &mut Vec<String>, what: String, x: f64) {
+        let largest = stored::<W>(f64::MAX).to_f64();
+        let held = stored::<W>(x).to_f64();
+        let name = W::NAME;
+        if x.abs() > largest || (held.is_infinite() && x.is_finite()) {
+            // The C40 saturates (`largest` is its largest number); IEEE formats overflow.
+            let range = if largest.is_finite() {
+                format!(" (about ±{largest:.3e})")
+            } else {
+                String::new()
+            };
+            out.push(format!(
+                "warning: {what}: {x:e} is beyond the range of {name} numbers{range}: the board holds {held:.3e}, so the frames are not of the scene as written"
+            ));
+        } else if x != 0.0 && held == 0.0 {
+            out.push(format!(
+                "warning: {what}: {x:e} is too small for {name} numbers: the board holds 0"
+            ));
+        }
+    }
+    fn point<W: Scalar>(out: &mut Vec<String>, what: &str, v: glam::DVec3) {
+        for (axis, x) in ["x", "y", "z"].into_iter().zip([v.x, v.y, v.z]) {
+            check::<W>(out, format!("{what} {axis}"), x);
+        }
+    }
+    let mut out = Vec::new();
+    let c = &scene.camera;
+    point::<W>(&mut out, "view `from`", c.from);
+    point::<W>(&mut out, "view `at`", c.at);
+    point::<W>(&mut out, "view `up`", c.up);
+    check::<W>(&mut out, "view `hither`".into(), c.hither);
+    for (i, l) in scene.lights.iter().enumerate() {
+        point::<W>(&mut out, &format!("light {}", i + 1), l.position);
+    }
+    for o in &scene.objects {
+        let name = |part: &str| format!("object {} ({}) {part}", o.id, o.shape.kind_name());
+        match &o.shape {
+            Shape::Sphere { center, radius } => {
+                point::<W>(&mut out, &name("centre"), *center);
+                check::<W>(&mut out, name("radius"), *radius);
+            }
+            Shape::Cone {
+                base,
+                base_radius,
+                apex,
+                apex_radius,
+            } => {
+                point::<W>(&mut out, &name("base"), *base);
+                check::<W>(&mut out, name("base radius"), *base_radius);
+                point::<W>(&mut out, &name("apex"), *apex);
+                check::<W>(&mut out, name("apex radius"), *apex_radius);
+            }
+            Shape::Polygon { vertices } => {
+                for (k, v) in vertices.iter().enumerate() {
+                    point::<W>(&mut out, &name(&format!("vertex {}", k + 1)), *v);
+                }
+            }
+            Shape::Patch { vertices, normals } => {
+                for (k, (v, n)) in vertices.iter().zip(normals).enumerate() {
+                    point::<W>(&mut out, &name(&format!("vertex {}", k + 1)), *v);
+                    point::<W>(&mut out, &name(&format!("normal {}", k + 1)), *n);
+                }
+            }
+        }
+    }
+    out
+}
+
 /// What a worker's memory sees of an object: its kind and, for a polygon, its vertex
 /// count (`ppds_raytrace::footprint`).
 pub(crate) fn shape_size(shape: &Shape) -> ppds_raytrace::footprint::ShapeSize {
@@ -1865,6 +1939,7 @@ fn stale_frames(dir: &Path, frames: u32) -> Option<String> {
 /// One run of `opts` (no comparison run).
 fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, RunError> {
     let (mut scene, scene_name, mut scene_warnings) = load_scene(opts.scene.as_deref())?;
+    scene_warnings.extend(scene_range_warnings::<F::Wire>(&scene));
     if opts.progress {
         for w in &scene_warnings {
             eprintln!("{w}");
@@ -2390,6 +2465,28 @@ pub fn images(s: &RunSummary) -> Vec<&Image> {
 #[cfg(test)]
 mod quantum_plan_tests {
     use super::*;
+
+    #[test]
+    fn numbers_the_board_cannot_hold_are_named_and_the_rest_are_not() {
+        let text = "v\nfrom 0 0 10\nat 0 0 0\nup 0 1 0\nangle 30\nhither 1\n\
+                    resolution 8 8\nl 1 1 1\nf 1 1 1 1 0 0 0 1\n\
+                    s 0 0 0 1e39\ns 1e-40 0 0 1\ns 3e38 -3e38 1e-30 2.5\n";
+        let scene = nff::parse_str(text, "t.nff").unwrap().scene;
+        let c40 = scene_range_warnings::<F40>(&scene);
+        assert_eq!(c40.len(), 2, "{c40:?}");
+        assert!(
+            c40[0].starts_with("warning: object 1 (sphere) radius: 1e39 is beyond the range of c40 numbers (about ±3.403e38): the board holds 3.403e38"),
+            "{}",
+            c40[0]
+        );
+        assert_eq!(
+            c40[1],
+            "warning: object 2 (sphere) centre x: 1e-40 is too small for c40 numbers: the board holds 0"
+        );
+        assert!(scene_range_warnings::<f64>(&scene).is_empty());
+        let f32s = scene_range_warnings::<f32>(&scene);
+        assert!(f32s[0].contains("object 1 (sphere) radius"), "{f32s:?}");
+    }
 
     #[test]
     fn choices_parse_their_names_and_list_them_when_unknown() {
