@@ -247,6 +247,8 @@ pub struct RunOptions {
     /// Set from outside (the CLI's Ctrl-C handler) to stop the run: it ends as a failed
     /// run with [`c40_sim::SimError::Interrupted`], keeping its frames, report and trace.
     pub stop: Option<StopFlag>,
+    /// Counts the frames finished, for a watcher on another thread (`ppds sweep`).
+    pub frame_count: Option<crate::pc::program::FrameCount>,
 }
 
 /// A flag that asks a run to stop, shared with whoever sets it.
@@ -330,6 +332,7 @@ impl Default for RunOptions {
             vm: None,
             page_words: None,
             stop: None,
+            frame_count: None,
         }
     }
 }
@@ -2101,7 +2104,8 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
         stream,
         writer.as_ref().and_then(FrameWriter::sender),
     )
-    .with_motion(motion_messages);
+    .with_motion(motion_messages)
+    .with_frame_count(opts.frame_count.clone());
     let card = Card::new(pc, opts.printer_rate).map_err(RunError::Options)?;
     let tiles = partition_run::<F::Wire>(&scene, &topology, Frames::of(frames, opts.coherence));
 

@@ -122,6 +122,26 @@ enum Rx {
 /// How often a long frame shows its progress (wall time).
 pub const PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(2);
 
+/// The frames a run has finished, shared with whoever watches it from another thread
+/// (`ppds sweep` shows where its runs are): the PC program stores each frame's number
+/// when the frame is complete.
+#[derive(Clone, Debug, Default)]
+pub struct FrameCount(pub std::sync::Arc<std::sync::atomic::AtomicU32>);
+
+impl FrameCount {
+    /// Frames finished so far.
+    pub fn get(&self) -> u32 {
+        self.0.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+impl PartialEq for FrameCount {
+    /// The same counter (not the same count).
+    fn eq(&self, other: &FrameCount) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
 /// The PC program.
 pub struct PcProgram {
     cfg: PcConfig,
@@ -142,6 +162,8 @@ pub struct PcProgram {
     results: PcResults,
     /// `MOTION` messages, one per frame after the first (scripted motion).
     motion: Vec<Vec<u32>>,
+    /// Where finished frames are counted for another thread.
+    count: Option<FrameCount>,
 }
 
 impl PcProgram {
@@ -168,7 +190,14 @@ impl PcProgram {
             shown: Instant::now(),
             results: PcResults::default(),
             motion: Vec::new(),
+            count: None,
         }
+    }
+
+    /// Counts finished frames in `count` as well.
+    pub fn with_frame_count(mut self, count: Option<FrameCount>) -> PcProgram {
+        self.count = count;
+        self
     }
 
     /// The PC moves the objects (scripted motion, `START` without the random-motion
@@ -374,6 +403,9 @@ impl PcProgram {
                     "frame {frame}: the frame writer has stopped; later frames are not written"
                 ));
             }
+        }
+        if let Some(c) = &self.count {
+            c.0.store(frame, std::sync::atomic::Ordering::Relaxed);
         }
         if self.cfg.progress {
             self.shown = Instant::now();

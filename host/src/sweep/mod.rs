@@ -17,14 +17,15 @@ pub mod file;
 pub mod scenes;
 pub mod tracestats;
 
+use crate::pc::program::FrameCount;
 use crate::run::{self, RunError, RunOptions, ScalarKind, StopFlag, Vm};
 use c40_sim::topology::{self, RootAt, Topology};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc;
-use std::time::Instant;
+use std::sync::{mpsc, Mutex};
+use std::time::{Duration, Instant};
 
 pub use file::{SweepFile, SweepFileError};
 
@@ -625,6 +626,20 @@ pub fn run_one_until(
     keep_trace: bool,
     stop: Option<&StopFlag>,
 ) -> RunResult {
+    run_one_watched(sweep, index, c, dir, keep_trace, stop, None)
+}
+
+/// [`run_one_until`], counting the frames it finishes in `count` (for a progress line
+/// from another thread).
+pub fn run_one_watched(
+    sweep: &str,
+    index: usize,
+    c: &RunConfig,
+    dir: &Path,
+    keep_trace: bool,
+    stop: Option<&StopFlag>,
+    count: Option<&FrameCount>,
+) -> RunResult {
     let id = c.id(index);
     let wall = Instant::now();
     // The run writes its trace to a temporary name, `DIR/<id>.trace.tmp`; it becomes
@@ -652,6 +667,7 @@ pub fn run_one_until(
     let opts = match run_options(c, dir, trace_path.clone()) {
         Ok(o) => RunOptions {
             stop: stop.cloned(),
+            frame_count: count.cloned(),
             ..o
         },
         Err(e) => {
@@ -860,10 +876,12 @@ pub fn run_sweep(sweep: &SweepFile, opts: &SweepOptions) -> Result<SweepSummary,
     let stop = opts.stop.clone().unwrap_or_default();
     let started = Instant::now();
     let (tx, rx) = mpsc::channel::<(RunResult, Result<PathBuf, String>)>();
+    // What each thread is running (id, frames, frames done), for the progress line.
+    let running: Mutex<Vec<Option<(String, u32, FrameCount)>>> = Mutex::new(vec![None; jobs]);
     std::thread::scope(|s| {
-        for _ in 0..jobs {
+        for t in 0..jobs {
             let tx = tx.clone();
-            let (next, stop, todo) = (&next, &stop, &todo);
+            let (next, stop, todo, running) = (&next, &stop, &todo, &running);
             s.spawn(move || loop {
                 if stop.is_set() {
                     break;
@@ -876,7 +894,22 @@ pub fn run_sweep(sweep: &SweepFile, opts: &SweepOptions) -> Result<SweepSummary,
                     break;
                 }
                 let c = &sweep.runs[i];
-                let r = run_one_until(&sweep.name, i, c, &opts.out, opts.keep_traces, Some(stop));
+                let count = FrameCount::default();
+                if let Ok(mut r) = running.lock() {
+                    r[t] = Some((c.id(i), c.frames, count.clone()));
+                }
+                let r = run_one_watched(
+                    &sweep.name,
+                    i,
+                    c,
+                    &opts.out,
+                    opts.keep_traces,
+                    Some(stop),
+                    Some(&count),
+                );
+                if let Ok(mut r) = running.lock() {
+                    r[t] = None;
+                }
                 let w = write_result(&opts.out, &r);
                 if tx.send((r, w)).is_err() {
                     break;
@@ -886,7 +919,29 @@ pub fn run_sweep(sweep: &SweepFile, opts: &SweepOptions) -> Result<SweepSummary,
         drop(tx);
         let mut done = 0;
         let mut wall_sum = 0.0;
-        for (r, w) in rx {
+        loop {
+            let (r, w) = match rx.recv_timeout(SWEEP_PROGRESS_EVERY) {
+                Ok(m) => m,
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if opts.progress {
+                        let now: Vec<(String, u32, u32)> = running
+                            .lock()
+                            .map(|r| {
+                                r.iter()
+                                    .flatten()
+                                    .map(|(id, n, c)| (id.clone(), c.get(), *n))
+                                    .collect()
+                            })
+                            .unwrap_or_default();
+                        if let Some(line) = running_line(&now, done, todo.len(), started.elapsed())
+                        {
+                            eprintln!("{line}");
+                        }
+                    }
+                    continue;
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            };
             done += 1;
             wall_sum += r.wall_seconds;
             let frame = r.report.as_ref().and_then(mean_frame_seconds);
@@ -944,6 +999,31 @@ pub fn run_sweep(sweep: &SweepFile, opts: &SweepOptions) -> Result<SweepSummary,
     summary.interrupted = stop.is_set()
         && (summary.runs.len() < todo.len() || summary.runs.iter().any(|r| r.2 != Status::Ok));
     Ok(summary)
+}
+
+/// How often a sweep says where its runs are while none finishes.
+pub const SWEEP_PROGRESS_EVERY: Duration = Duration::from_secs(10);
+
+/// The line a sweep shows between results: each run under way with its frames (done of
+/// all), and the sweep's count; `None` when nothing runs.
+pub fn running_line(
+    running: &[(String, u32, u32)],
+    done: usize,
+    total: usize,
+    elapsed: Duration,
+) -> Option<String> {
+    if running.is_empty() {
+        return None;
+    }
+    let runs: Vec<String> = running
+        .iter()
+        .map(|(id, f, n)| format!("{id} ({f} of {n} frames done)"))
+        .collect();
+    Some(format!(
+        "ppds sweep: running {}; {done} of {total} runs done, elapsed {:.0} s",
+        runs.join(", "),
+        elapsed.as_secs_f64()
+    ))
 }
 
 /// A batch engine to emit jobs for.
@@ -1079,6 +1159,34 @@ pub fn list(sweep: &SweepFile, only: Option<&[usize]>) -> Result<String, String>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_progress_line_names_each_run_under_way_and_its_frames() {
+        assert_eq!(running_line(&[], 3, 8, Duration::from_secs(5)), None);
+        let now = [
+            ("ppds-001".to_string(), 4, 10),
+            ("ppds-002".to_string(), 0, 10),
+        ];
+        assert_eq!(
+            running_line(&now, 3, 8, Duration::from_millis(61_400)).as_deref(),
+            Some("ppds sweep: running ppds-001 (4 of 10 frames done), ppds-002 (0 of 10 frames done); 3 of 8 runs done, elapsed 61 s")
+        );
+    }
+
+    #[test]
+    fn a_watched_run_counts_its_frames_where_the_watcher_sees_them() {
+        let c = RunConfig {
+            frames: 2,
+            size: (16, 12),
+            ..RunConfig::default()
+        };
+        let count = FrameCount::default();
+        let dir = std::env::temp_dir().join(format!("ppds-watched-{}", std::process::id()));
+        let r = run_one_watched("t", 0, &c, &dir, false, None, Some(&count));
+        assert_eq!(r.status, Status::Ok, "{:?}", r.error);
+        assert_eq!(count.get(), 2);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn cube_and_square_sides() {
