@@ -1309,7 +1309,12 @@ pub fn scene_range_warnings<W: Scalar>(scene: &Scene) -> Vec<String> {
         let largest = stored::<W>(f64::MAX).to_f64();
         let held = stored::<W>(x).to_f64();
         let name = W::NAME;
-        if x.abs() > largest || (held.is_infinite() && x.is_finite()) {
+        // Saturated or overflowed: held far from the value, which rounding never does (a
+        // stored number keeps 24 bits; the C40's most negative number, −2^128, is one
+        // beyond the most positive, so the test is on the held value, not on `largest`).
+        let saturated = x.is_finite()
+            && (held.is_infinite() || (x.abs() > 1.0 && (held - x).abs() > 1e-6 * x.abs()));
+        if saturated {
             // The C40 saturates (`largest` is its largest number); IEEE formats overflow.
             let range = if largest.is_finite() {
                 format!(" (about ±{largest:.3e})")
@@ -1336,8 +1341,23 @@ pub fn scene_range_warnings<W: Scalar>(scene: &Scene) -> Vec<String> {
     point::<W>(&mut out, "view `at`", c.at);
     point::<W>(&mut out, "view `up`", c.up);
     check::<W>(&mut out, "view `hither`".into(), c.hither);
+    check::<W>(&mut out, "view `angle`".into(), c.angle);
+    point::<W>(&mut out, "background `b`", scene.background);
     for (i, l) in scene.lights.iter().enumerate() {
         point::<W>(&mut out, &format!("light {}", i + 1), l.position);
+    }
+    for (i, f) in scene.surfaces.iter().enumerate() {
+        let what = |field: &str| format!("surface {} `f` {field}", i + 1);
+        point::<W>(&mut out, &what("colour"), f.color);
+        for (field, x) in [
+            ("Kd", f.kd),
+            ("Ks", f.ks),
+            ("Shine", f.shine),
+            ("T", f.kt),
+            ("ior", f.ior),
+        ] {
+            check::<W>(&mut out, what(field), x);
+        }
     }
     for o in &scene.objects {
         let name = |part: &str| format!("object {} ({}) {part}", o.id, o.shape.kind_name());
@@ -2138,6 +2158,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
             vm: vm.vm.name().to_string(),
             page_words: (vm.vm == Vm::Pages).then_some(vm.page_words),
             vm_reason: vm.reason.clone(),
+            scene_warnings: scene_warnings.clone(),
         };
         return run_functional(
             firmware,
@@ -2208,6 +2229,7 @@ fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, 
         vm: vm.vm.name().to_string(),
         page_words: (vm.vm == Vm::Pages).then_some(vm.page_words),
         vm_reason: vm.reason.clone(),
+        scene_warnings: scene_warnings.clone(),
     };
     let header = TraceHeader {
         seed: opts.seed as u64,
@@ -2474,7 +2496,8 @@ mod quantum_plan_tests {
     fn numbers_the_board_cannot_hold_are_named_and_the_rest_are_not() {
         let text = "v\nfrom 0 0 10\nat 0 0 0\nup 0 1 0\nangle 30\nhither 1\n\
                     resolution 8 8\nl 1 1 1\nf 1 1 1 1 0 0 0 1\n\
-                    s 0 0 0 1e39\ns 1e-40 0 0 1\ns 3e38 -3e38 1e-30 2.5\n";
+                    s 0 0 0 1e39\ns 1e-40 0 0 1\ns 3e38 -3e38 1e-30 2.5\n\
+                    s -3.4028236e38 0 0 1\n";
         let scene = nff::parse_str(text, "t.nff").unwrap().scene;
         let c40 = scene_range_warnings::<F40>(&scene);
         assert_eq!(c40.len(), 2, "{c40:?}");
@@ -2490,6 +2513,15 @@ mod quantum_plan_tests {
         assert!(scene_range_warnings::<f64>(&scene).is_empty());
         let f32s = scene_range_warnings::<f32>(&scene);
         assert!(f32s[0].contains("object 1 (sphere) radius"), "{f32s:?}");
+        // The background and the surfaces go to the board too.
+        let text = "v\nfrom 0 0 10\nat 0 0 0\nup 0 1 0\nangle 30\nhither 1\n\
+                    resolution 8 8\nb 1e39 0 0\nl 1 1 1\nf 1 1 1 1 0 1e39 0 1\ns 0 0 0 1\n";
+        let scene = nff::parse_str(text, "t.nff").unwrap().scene;
+        let w: Vec<String> = scene_range_warnings::<F40>(&scene)
+            .iter()
+            .map(|w| w.split(':').nth(1).unwrap_or("").trim().to_string())
+            .collect();
+        assert_eq!(w, ["background `b` x", "surface 1 `f` Shine"]);
     }
 
     #[test]

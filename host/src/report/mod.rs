@@ -87,6 +87,10 @@ pub struct RunInfo {
     pub page_words: Option<u32>,
     /// Why the run uses that virtual memory.
     pub vm_reason: String,
+    /// Warnings about the scene: the reader's (`nff::Parsed::warnings`), numbers the
+    /// board cannot hold (`run::scene_range_warnings`) and frame files an earlier run
+    /// left in the output directory.
+    pub scene_warnings: Vec<String>,
 }
 
 /// How the run ended.
