@@ -1795,7 +1795,7 @@ pub fn run(opts: &RunOptions) -> Result<RunSummary, RunError> {
 pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, RunError> {
     check_paths(opts)?;
     if !opts.check_against_full {
-        return run_once(opts, firmware);
+        return run_once(opts, firmware, true);
     }
     if !opts.coherence {
         return Err(RunError::Options(
@@ -1807,7 +1807,7 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
         keep_frames: true,
         ..opts.clone()
     };
-    let mut summary = match run_once(&first, firmware) {
+    let mut summary = match run_once(&first, firmware, true) {
         Ok(s) => s,
         Err(RunError::Failed(s)) => {
             write_json(opts, &s.report)?;
@@ -1827,7 +1827,8 @@ pub fn run_with<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSumma
         keep_frames: true,
         ..opts.clone()
     };
-    match run_once(&full, firmware) {
+    // The scene's warnings were shown with the first run.
+    match run_once(&full, firmware, false) {
         Ok(f) => {
             let errors: Vec<_> = summary
                 .frames
@@ -1959,11 +1960,16 @@ fn stale_frames(dir: &Path, frames: u32) -> Option<String> {
     ))
 }
 
-/// One run of `opts` (no comparison run).
-fn run_once<F: Firmware>(opts: &RunOptions, firmware: &F) -> Result<RunSummary, RunError> {
+/// One run of `opts` (no comparison run); with progress on, the scene's warnings are
+/// shown when `show_warnings` (a comparison run of the same scene does not repeat them).
+fn run_once<F: Firmware>(
+    opts: &RunOptions,
+    firmware: &F,
+    show_warnings: bool,
+) -> Result<RunSummary, RunError> {
     let (mut scene, scene_name, mut scene_warnings) = load_scene(opts.scene.as_deref())?;
     scene_warnings.extend(scene_range_warnings::<F::Wire>(&scene));
-    if opts.progress {
+    if opts.progress && show_warnings {
         for w in &scene_warnings {
             eprintln!("{w}");
         }
