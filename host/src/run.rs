@@ -1359,6 +1359,7 @@ pub fn scene_range_warnings<W: Scalar>(scene: &Scene) -> Vec<String> {
             check::<W>(&mut out, what(field), x);
         }
     }
+    let before_objects = out.len();
     for o in &scene.objects {
         let name = |part: &str| format!("object {} ({}) {part}", o.id, o.shape.kind_name());
         match &o.shape {
@@ -1389,6 +1390,13 @@ pub fn scene_range_warnings<W: Scalar>(scene: &Scene) -> Vec<String> {
                 }
             }
         }
+    }
+    // The bounds the PC derives from the objects (`encode::scene_bounds`), when every
+    // field is in range: a sphere at 3e38 of radius 1e38 still reaches beyond.
+    if out.len() == before_objects && !scene.objects.is_empty() {
+        let b = encode::scene_bounds(scene);
+        point::<W>(&mut out, "the scene's bounds (from its objects) min", b.min);
+        point::<W>(&mut out, "the scene's bounds (from its objects) max", b.max);
     }
     out
 }
@@ -2528,6 +2536,16 @@ mod quantum_plan_tests {
             .map(|w| w.split(':').nth(1).unwrap_or("").trim().to_string())
             .collect();
         assert_eq!(w, ["background `b` x", "surface 1 `f` Shine"]);
+        // Each field in range, the bounds beyond.
+        let text = "v\nfrom 0 0 10\nat 0 0 0\nup 0 1 0\nangle 30\nhither 1\n\
+                    resolution 8 8\nl 1 1 1\nf 1 1 1 1 0 0 0 1\ns 3e38 0 0 1e38\n";
+        let scene = nff::parse_str(text, "t.nff").unwrap().scene;
+        let w = scene_range_warnings::<F40>(&scene);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].starts_with("warning: the scene's bounds (from its objects) max x: 4e38"),
+            "{w:?}"
+        );
     }
 
     #[test]
