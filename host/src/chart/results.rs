@@ -112,6 +112,12 @@ pub fn page(f: &BenchFile, input: &Path, dir: &str, charts: &[Named], hand: &str
             r.command
         );
     }
+    // Wall-clock figures move with the shared machine's pace, ratios much less: say so
+    // beside the verdicts, not only in the readings further down.
+    let _ = writeln!(
+        o,
+        "\nspeed-rtf, f40-throughput and ci are wall-clock figures: on the shared VM they move with its pace between measurements of the same code (the readings in the hand-written section \"How results/bench.json was measured\" give the spread); speed-overhead and fidelity-speed are ratios of runs made side by side, and the other targets count emulated time, pixels, cases or bytes."
+    );
     let _ = writeln!(o, "\n## Machines\n");
     let _ = writeln!(
         o,
