@@ -869,7 +869,7 @@ fn check_animation<W: Scalar>(
             "move fewer spheres, or move them by less, in that frame of the motion script"
         }
     };
-    for f in animation_holders::<W>(scene, topology, motion, frames, coherence)? {
+    for f in holders_on::<W>(scene, topology, &tiles, motion, frames)? {
         if let Some((node, &h)) = f.moved.iter().enumerate().find(|&(_, &h)| h > MAX_MOVED) {
             return Err(RunError::Options(format!(
                 "frame {} moves {} spheres, and node {node} holds {h} of them, more than the {MAX_MOVED} a worker takes in a frame (its MOVEDATA table); {fewer} or spread the scene over more workers (--nodes)",
@@ -919,18 +919,29 @@ pub fn animation_holders<W: Scalar>(
     frames: u32,
     coherence: bool,
 ) -> Result<Vec<crate::holders::FrameHolders>, RunError> {
+    let tiles = partition_run::<W>(scene, topology, Frames::of(frames, coherence));
+    holders_on::<W>(scene, topology, &tiles, motion, frames)
+}
+
+/// [`animation_holders`] over the division of space `tiles` (the run's, already chosen).
+fn holders_on<W: Scalar>(
+    scene: &Scene,
+    topology: &Topology,
+    tiles: &Tiles,
+    motion: &Motion,
+    frames: u32,
+) -> Result<Vec<crate::holders::FrameHolders>, RunError> {
     let moves = motion
         .frame_moves::<W>(scene, frames)
         .map_err(RunError::Motion)?;
-    let tiles = partition_run::<W>(scene, topology, Frames::of(frames, coherence));
     let bounds = root_bounds::<W>(scene);
     let initial: Vec<u128> = scene
         .objects
         .iter()
-        .map(|o| ppds_root::assign::<W>(&bounds, &tiles, &root_box::<W>(&o.shape)))
+        .map(|o| ppds_root::assign::<W>(&bounds, tiles, &root_box::<W>(&o.shape)))
         .collect();
     Ok(crate::holders::replay::<W>(
-        scene, topology, &tiles, &bounds, &initial, &moves,
+        scene, topology, tiles, &bounds, &initial, &moves,
     ))
 }
 

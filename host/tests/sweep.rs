@@ -449,7 +449,7 @@ fn a_stopped_sweep_stops_its_runs_and_leaves_no_temporaries() {
     let id = s.runs[0].id(0);
     let stop = run::StopFlag::default();
     stop.0.store(true, std::sync::atomic::Ordering::Relaxed);
-    let r = sweep::run_one_until("t", 0, &s.runs[0], &out, false, Some(&stop));
+    let r = sweep::run_one_watched("t", 0, &s.runs[0], &out, false, Some(&stop), None);
     assert_eq!(r.status, Status::Failed, "{:?}", r.error);
     let e = r.error.as_deref().unwrap();
     assert!(e.contains("interrupted"), "{e}");

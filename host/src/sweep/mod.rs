@@ -614,23 +614,11 @@ pub fn run_one(
     dir: &Path,
     keep_trace: bool,
 ) -> RunResult {
-    run_one_until(sweep, index, c, dir, keep_trace, None)
+    run_one_watched(sweep, index, c, dir, keep_trace, None, None)
 }
 
-/// [`run_one`], stopped early (as a failed run) when `stop` is set.
-pub fn run_one_until(
-    sweep: &str,
-    index: usize,
-    c: &RunConfig,
-    dir: &Path,
-    keep_trace: bool,
-    stop: Option<&StopFlag>,
-) -> RunResult {
-    run_one_watched(sweep, index, c, dir, keep_trace, stop, None)
-}
-
-/// [`run_one_until`], counting the frames it finishes in `count` (for a progress line
-/// from another thread).
+/// [`run_one`], stopped early (as a failed run) when `stop` is set, counting the frames
+/// it finishes in `count` (for a progress line from another thread).
 pub fn run_one_watched(
     sweep: &str,
     index: usize,
